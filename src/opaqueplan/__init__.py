@@ -1,0 +1,58 @@
+"""opaqueplan: security-preserving multi-robot path planning with labeled Petri nets.
+
+>>> import opaqueplan
+>>> plan = opaqueplan.solve(opaqueplan.paper_problem(), engine="paper-ilp")
+>>> plan.cost
+6.0
+"""
+
+from __future__ import annotations
+
+from .api import solve
+from .engines import SolveOptions
+from .errors import (
+    EngineError,
+    InfeasibleError,
+    LimitError,
+    OpaqueplanError,
+    ScenarioError,
+    SolverError,
+    SpecError,
+    VerificationError,
+)
+from .examples import paper_problem
+from .observation import ObservationModel
+from .petrinet import LabeledPetriNet
+from .plan import Plan, RobotPlan, SolveStats, TwinPlan
+from .problem import Problem
+from .scenario import load, loads
+from .verify import VerificationReport, verify
+from .workspace import Workspace
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EngineError",
+    "InfeasibleError",
+    "LabeledPetriNet",
+    "LimitError",
+    "ObservationModel",
+    "OpaqueplanError",
+    "Plan",
+    "Problem",
+    "RobotPlan",
+    "ScenarioError",
+    "SolveOptions",
+    "SolveStats",
+    "SolverError",
+    "SpecError",
+    "TwinPlan",
+    "VerificationError",
+    "VerificationReport",
+    "Workspace",
+    "load",
+    "loads",
+    "paper_problem",
+    "solve",
+    "verify",
+]

@@ -1,0 +1,48 @@
+"""What every engine takes and returns."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from ..plan import SolveStats
+from ..problem import Problem
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """Engine options; solver options are passed on to the MILP backend."""
+
+    solver: str = "highs"
+    time_limit: float | None = None
+    threads: int | None = None
+    mip_gap: float | None = None
+    seed: int = 0
+    verbose: bool = False
+    progress: Callable[[dict], None] | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True, eq=False)
+class EngineResult:
+    """Per-robot place paths (2h+1 each), twins of secret robots, status and statistics.
+
+    ``status`` is optimal, feasible, infeasible or time_limit; ``paths`` is
+    None unless a plan was found; ``reasons`` explain an infeasible result.
+    """
+
+    status: str
+    horizon: int
+    paths: tuple[tuple[int, ...], ...] | None
+    twins: dict[int, tuple[int, ...]]
+    cost: float | None
+    stats: SolveStats
+    reasons: tuple[str, ...] = ()
+
+
+class Engine(Protocol):
+    name: str
+
+    def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        """Solve ``problem`` at ``problem.horizon`` (an int)."""
+        ...

@@ -1,0 +1,53 @@
+"""One hierarchy for every error opaqueplan raises.
+
+The CLI maps each class to an exit status (see ``EXIT_CODES``), so the
+user sees one line and never a traceback.
+"""
+
+from __future__ import annotations
+
+
+class OpaqueplanError(Exception):
+    """Base class of every error raised by opaqueplan."""
+
+    exit_code = 2
+
+
+class ScenarioError(OpaqueplanError):
+    """A scenario (file or object) is invalid; the message names the key."""
+
+
+class SpecError(ScenarioError):
+    """A task formula cannot be parsed or names an unknown region."""
+
+
+class EngineError(OpaqueplanError):
+    """An engine cannot handle this problem (for example, a formula outside its fragment)."""
+
+
+class SolverError(OpaqueplanError):
+    """A solver backend is missing, refused the model, or failed."""
+
+    exit_code = 3
+
+
+class InfeasibleError(OpaqueplanError):
+    """There is provably no plan; ``reasons`` explain why in the user's terms."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, reasons: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.reasons = reasons
+
+
+class LimitError(OpaqueplanError):
+    """A time or size limit stopped the search before any plan was found."""
+
+    exit_code = 3
+
+
+class VerificationError(OpaqueplanError):
+    """An engine produced a plan the verifier rejects: a bug, never shown as a plan."""
+
+    exit_code = 4

@@ -1,0 +1,71 @@
+"""Reading maps users already have: MovingAI ``.map`` grids and ``.scen`` start cells.
+
+MovingAI maps: four header lines (``type``, ``height H``, ``width W``,
+``map``) then H rows of W characters; ``.`` and ``G`` are free, anything
+else is blocked. x is the column and y the row, origin top-left.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import ScenarioError
+from .workspace import Workspace
+
+FREE_CHARS = frozenset(".G")
+
+
+def _read_text(path: Path, key: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        raise ScenarioError(f"{key}: file not found: {str(path)!r}") from None
+    except OSError as exc:
+        raise ScenarioError(f"{key}: cannot read {str(path)!r}: {exc.strerror}") from None
+
+
+def read_movingai_map(path: str | Path, key: str = "workspace.map") -> Workspace:
+    """A grid workspace from a MovingAI ``.map`` file."""
+    path = Path(path)
+    lines = _read_text(path, key).splitlines()
+    header: dict[str, str] = {}
+    body_start = None
+    for i, line in enumerate(lines[:8]):
+        parts = line.split()
+        if parts and parts[0] == "map":
+            body_start = i + 1
+            break
+        if len(parts) == 2:
+            header[parts[0]] = parts[1]
+    if body_start is None or "height" not in header or "width" not in header:
+        raise ScenarioError(f"{key}: {str(path)!r} is not a MovingAI map (no 'height', 'width', 'map' header)")
+    try:
+        height, width = int(header["height"]), int(header["width"])
+    except ValueError:
+        raise ScenarioError(f"{key}: {str(path)!r} has a bad height/width header") from None
+    rows = lines[body_start : body_start + height]
+    if len(rows) < height or any(len(r.rstrip("\r\n")) < width for r in rows):
+        raise ScenarioError(f"{key}: {str(path)!r} has fewer than {height} rows of {width} characters")
+    free = [[ch in FREE_CHARS for ch in row[:width]] for row in rows]
+    ws = Workspace.from_free_mask(free)
+    ws.metadata["source"] = str(path)
+    return ws
+
+
+def read_movingai_scen(path: str | Path, count: int, key: str = "robots.from_scen") -> list[tuple[int, int]]:
+    """The first ``count`` start cells ``(x, y)`` of a MovingAI ``.scen`` file."""
+    path = Path(path)
+    starts: list[tuple[int, int]] = []
+    for line in _read_text(path, key).splitlines()[1:]:
+        parts = line.split("\t") if "\t" in line else line.split()
+        if len(parts) < 8:
+            continue
+        try:
+            xy = (int(parts[4]), int(parts[5]))
+        except ValueError:
+            raise ScenarioError(f"{key}: {str(path)!r} has a bad line: {line.strip()!r}") from None
+        if xy not in starts:
+            starts.append(xy)
+        if len(starts) == count:
+            return starts
+    raise ScenarioError(f"{key}: {str(path)!r} has only {len(starts)} distinct start cells, {count} asked")

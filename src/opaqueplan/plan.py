@@ -1,0 +1,303 @@
+"""Plans: what an engine found, as frozen dataclasses, JSON and text.
+
+A path is the list of the 2h+1 cells ``M_0, M_u1, M_o1, …, M_uh, M_oh``;
+firings are the transitions fired along it, in order.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+from .problem import Problem
+
+STATUSES = ("optimal", "feasible", "infeasible", "time_limit", "error")
+
+
+@dataclass(frozen=True)
+class SolveStats:
+    """How the plan was found: engine, solver, times (s), gap and model size."""
+
+    engine: str
+    solver: str | None = None
+    raw_status: str | None = None
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    gap: float | None = None
+    bound: float | None = None
+    n_vars: int | None = None
+    n_rows: int | None = None
+    n_nonzeros: int | None = None
+    nodes: int | None = None
+    states: int | None = None
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class TwinPlan:
+    """The trajectory that looks the same to the intruder but ends (or starts) elsewhere."""
+
+    path: tuple[str, ...]
+    firings: tuple[str, ...]
+
+    @property
+    def start(self) -> str:
+        return self.path[0]
+
+    @property
+    def final(self) -> str:
+        return self.path[-1]
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """One robot's trajectory; for a secret robot also its twin and the intruder's estimate."""
+
+    name: str
+    path: tuple[str, ...]
+    firings: tuple[str, ...]
+    secret: bool = False
+    twin: TwinPlan | None = None
+    intruder_estimate: tuple[str, ...] | None = None
+    untimed_estimate: tuple[str, ...] | None = None
+
+    @property
+    def start(self) -> str:
+        return self.path[0]
+
+    @property
+    def final(self) -> str:
+        return self.path[-1]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Paths of least total cost (status ``optimal``) or the best found (``feasible``)."""
+
+    status: str
+    cost: float
+    horizon: int
+    engine: str
+    robots: tuple[RobotPlan, ...]
+    hide: str = "final"
+    stats: SolveStats | None = None
+    report: Any = field(default=None, compare=False)  # VerificationReport, set after verifying
+
+    def robot(self, name: str) -> RobotPlan:
+        for r in self.robots:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    # -- construction ---------------------------------------------------------------
+    @classmethod
+    def from_paths(
+        cls,
+        problem: Problem,
+        horizon: int,
+        paths: Sequence[Sequence[int]],
+        twins: dict[int, Sequence[int]],
+        *,
+        status: str,
+        engine: str,
+        stats: SolveStats | None = None,
+    ) -> Plan:
+        """Build a plan from per-robot place-index paths (2h+1 each)."""
+        net = problem.net
+        robots = []
+        cost = 0.0
+        for j, name in enumerate(problem.robots):
+            path = tuple(int(c) for c in paths[j])
+            fired = _fired(net, path)
+            cost += float(sum(problem.weights[t] for t in fired))
+            twin = None
+            if j in twins:
+                tp = tuple(int(c) for c in twins[j])
+                twin = TwinPlan(tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp)))
+            robots.append(
+                RobotPlan(
+                    name=name,
+                    path=tuple(net.places[c] for c in path),
+                    firings=tuple(net.transitions[t] for t in fired),
+                    secret=name in problem.secret,
+                    twin=twin,
+                )
+            )
+        return cls(status, cost, horizon, engine, tuple(robots), problem.hide, stats)
+
+    def with_report(self, report: Any) -> Plan:
+        """The plan with the verifier's report and the intruder's estimates filled in."""
+        robots = tuple(
+            replace(
+                r,
+                intruder_estimate=report.estimates.get(r.name),
+                untimed_estimate=report.untimed_estimates.get(r.name),
+            )
+            if r.secret
+            else r
+            for r in self.robots
+        )
+        return replace(self, robots=robots, report=report)
+
+    # -- JSON -------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "status": self.status,
+            "cost": self.cost,
+            "horizon": self.horizon,
+            "engine": self.engine,
+            "hide": self.hide,
+            "robots": {},
+        }
+        for r in self.robots:
+            d: dict[str, Any] = {"start": r.start, "path": list(r.path), "firings": list(r.firings), "final": r.final}
+            if r.secret:
+                d["secret"] = True
+                if r.twin is not None:
+                    d["twin"] = {"path": list(r.twin.path), "firings": list(r.twin.firings),
+                                 "start": r.twin.start, "final": r.twin.final}
+                if r.intruder_estimate is not None:
+                    d["intruder_estimate"] = list(r.intruder_estimate)
+                if r.untimed_estimate is not None:
+                    d["untimed_estimate"] = list(r.untimed_estimate)
+            out["robots"][r.name] = d
+        if self.stats is not None:
+            out["stats"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self.stats).items()}
+        if self.report is not None:
+            out["verification"] = self.report.to_dict()
+        return out
+
+    def to_json(self, indent: int = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
+
+    @classmethod
+    def from_dict(cls, data: Any, problem: Problem, source: str = "plan") -> Plan:
+        """Read a plan written by :meth:`to_json` or by hand.
+
+        Each robot needs ``path`` (2h+1 cells) or ``firings``; firings alone
+        are scheduled as early as the timing rules allow (observable ones on
+        even sub-steps, unobservable ones on odd sub-steps).
+        """
+        if not isinstance(data, dict) or not isinstance(data.get("robots"), dict):
+            raise ScenarioError(f"{source}: expected a JSON object with a 'robots' mapping")
+        horizon = data.get("horizon", problem.horizon)
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ScenarioError(f"{source}: horizon: must be a positive integer, got {horizon!r}")
+        net = problem.net
+        robots = []
+        for name, rd in data["robots"].items():
+            if name not in problem.robots:
+                raise ScenarioError(f"{source}: robots.{name}: no such robot in the scenario")
+            if not isinstance(rd, dict):
+                raise ScenarioError(f"{source}: robots.{name}: expected an object, got {rd!r}")
+            start = problem.starts[problem.robots.index(name)]
+            path = _read_path(rd, net, problem, start, horizon, f"{source}: robots.{name}")
+            twin = None
+            if isinstance(rd.get("twin"), dict) and "path" in rd["twin"]:
+                tp = _cells(rd["twin"]["path"], problem, f"{source}: robots.{name}.twin.path")
+                twin = TwinPlan(tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp, strict=False)))
+            robots.append(
+                RobotPlan(
+                    name=name,
+                    path=tuple(net.places[c] for c in path),
+                    firings=tuple(net.transitions[t] for t in _fired(net, path, strict=False)),
+                    secret=name in problem.secret,
+                    twin=twin,
+                )
+            )
+        missing = [r for r in problem.robots if r not in data["robots"]]
+        if missing:
+            raise ScenarioError(f"{source}: robots: no entry for robot {missing[0]!r}")
+        order = {r: i for i, r in enumerate(problem.robots)}
+        robots.sort(key=lambda r: order[r.name])
+        cost = sum(problem.weights[net.transition_index[t]] for r in robots for t in r.firings)
+        status = data.get("status", "feasible")
+        return cls(status if status in STATUSES else "feasible", float(cost), horizon,
+                   str(data.get("engine", "user")), tuple(robots), problem.hide)
+
+    @classmethod
+    def load(cls, path: str | Path, problem: Problem) -> Plan:
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScenarioError(f"{str(path)!r}: no such plan file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{str(path)!r}: cannot read the plan file ({exc})") from None
+        except json.JSONDecodeError as exc:
+            raise ScenarioError(f"{str(path)!r}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        return cls.from_dict(data, problem, source=str(path))
+
+    # -- text -------------------------------------------------------------------------
+    def summary(self) -> str:
+        """A readable text summary: per robot firings, path, final cell; twins and estimates."""
+        lines = [f"status {self.status}, cost {self.cost:g}, horizon {self.horizon}, engine {self.engine}"]
+        for r in self.robots:
+            tag = " (secret)" if r.secret else ""
+            lines.append(f"{r.name}{tag}: {r.start} -> {r.final}, firings: {' '.join(r.firings) or '(none)'}")
+            lines.append(f"  path: {' '.join(_compress(r.path))}")
+            if r.twin is not None:
+                what = "final" if self.hide == "final" else "start"
+                cell = r.twin.final if self.hide == "final" else r.twin.start
+                lines.append(f"  twin ({what} {cell}): {' '.join(_compress(r.twin.path))}")
+            if r.intruder_estimate is not None:
+                what = "final cell" if self.hide == "final" else "start cell"
+                lines.append(f"  intruder's estimate of its {what}: {{{', '.join(r.intruder_estimate)}}}")
+        return "\n".join(lines)
+
+
+def _compress(path: Sequence[str]) -> list[str]:
+    """Cells of a path with repeats (waiting) dropped."""
+    out: list[str] = []
+    for c in path:
+        if not out or out[-1] != c:
+            out.append(c)
+    return out
+
+
+def _fired(net, path: Sequence[int], strict: bool = True) -> list[int]:
+    out = []
+    for a, b in zip(path, path[1:]):
+        if a != b:
+            t = net.move.get((a, b))
+            if t is None:
+                if strict:
+                    raise ValueError(f"no transition {net.places[a]} -> {net.places[b]}")
+                continue
+            out.append(t)
+    return out
+
+
+def _cells(seq: Any, problem: Problem, key: str) -> list[int]:
+    if not isinstance(seq, list):
+        raise ScenarioError(f"{key}: expected a list of cells, got {seq!r}")
+    return [problem.workspace.resolve(c, key=key) for c in seq]
+
+
+def _read_path(rd: dict, net, problem: Problem, start: int, horizon: int, key: str) -> list[int]:
+    if "path" in rd:
+        return _cells(rd["path"], problem, f"{key}.path")
+    if "firings" not in rd or not isinstance(rd["firings"], list):
+        raise ScenarioError(f"{key}: give 'path' (2h+1 cells) or 'firings' (transition names)")
+    path = [start]
+    for name in rd["firings"]:
+        t = net.transition_index.get(name) if isinstance(name, str) else None
+        if t is None:
+            raise ScenarioError(f"{key}.firings: unknown transition {name!r}")
+        # Earliest sub-step of the right parity: odd for ε-transitions, even for observable ones.
+        want_even = bool(net.observable[t])
+        if (len(path) % 2 == 0) != want_even:  # the next sub-step is len(path)
+            path.append(path[-1])
+        if int(net.src[t]) != path[-1]:
+            raise ScenarioError(
+                f"{key}.firings: {name} ({net.describe(t)}) is not enabled: the robot is in {net.places[path[-1]]}"
+            )
+        path.append(int(net.dst[t]))
+    if len(path) > 2 * horizon + 1:
+        raise ScenarioError(f"{key}.firings: {len(rd['firings'])} firings do not fit in horizon {horizon}")
+    path += [path[-1]] * (2 * horizon + 1 - len(path))
+    return path

@@ -1,0 +1,149 @@
+"""The immutable planning problem every engine and the verifier take.
+
+Build one from a scenario file with :func:`opaqueplan.load`, or in Python
+with :meth:`Problem.create`:
+
+>>> from opaqueplan.workspace import Workspace
+>>> p = Problem.create(Workspace.grid(2, 3), robots={"r1": "s1"},
+...                    regions={"G": ["s6"]}, task="final(G)", horizon=3)
+>>> p.n_robots, p.horizon, str(p.task)
+(1, 3, 'final(G)')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from types import MappingProxyType
+
+import numpy as np
+
+from .errors import ScenarioError
+from .observation import ObservationModel
+from .petrinet import LabeledPetriNet
+from .spec import Atom, Formula, Fragment, Not, atoms, conjuncts, paper_fragment, parse
+from .workspace import Workspace
+
+HIDE_MODES = ("final", "initial")
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Workspace, net, robots, regions, task and security requirement.
+
+    ``starts[j]`` is the place of robot ``robots[j]``; ``regions`` maps a
+    region name to its places; ``horizon`` None means "automatic".
+    """
+
+    name: str
+    workspace: Workspace
+    observation: ObservationModel
+    net: LabeledPetriNet
+    robots: tuple[str, ...]
+    starts: tuple[int, ...]
+    regions: Mapping[str, frozenset[int]]
+    task: Formula
+    secret: tuple[str, ...] = ()
+    hide: str = "final"
+    horizon: int | None = None
+    weights: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
+    max_horizon: int | None = None
+
+    @classmethod
+    def create(
+        cls,
+        workspace: Workspace,
+        robots: Mapping[str, object],
+        regions: Mapping[str, Sequence[object]] | None = None,
+        task: str | Formula = "true",
+        *,
+        observation: ObservationModel | None = None,
+        secret: Sequence[str] = (),
+        hide: str = "final",
+        horizon: int | None = None,
+        weights: Mapping[str, float] | None = None,
+        name: str = "scenario",
+        max_horizon: int | None = None,
+    ) -> Problem:
+        """Validate Python values into a Problem; errors name the scenario key."""
+        observation = observation or ObservationModel("column")
+        if not robots:
+            raise ScenarioError("robots: at least one robot is needed")
+        names = tuple(robots)
+        starts = tuple(workspace.resolve(c, key=f"robots.{r}") for r, c in robots.items())
+        regs = {
+            rn: frozenset(workspace.resolve(c, key=f"regions.{rn}") for c in cells)
+            for rn, cells in (regions or {}).items()
+        }
+        for rn, cells in regs.items():
+            if not cells:
+                raise ScenarioError(f"regions.{rn}: the region has no cells")
+        formula = parse(task, regions=regs) if isinstance(task, str) else task
+        for a in atoms(formula):
+            if a.region not in regs:
+                raise ScenarioError(f"task: unknown region {a.region!r}")
+        for s in secret:
+            if s not in names:
+                raise ScenarioError(
+                    f"security.secret: no robot named {s!r} (robots: {', '.join(names)})"
+                )
+        if len(set(secret)) != len(secret):
+            raise ScenarioError(f"security.secret: a robot is listed twice in {list(secret)!r}")
+        if hide not in HIDE_MODES:
+            raise ScenarioError(f"security.hide: unknown mode {hide!r} (use final or initial)")
+        if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1):
+            raise ScenarioError(f"horizon: must be a positive integer or 'auto', got {horizon!r}")
+        net = LabeledPetriNet.build(workspace, observation)
+        w = np.ones(net.n_transitions)
+        for key, value in (weights or {}).items():
+            t = net.transition_index.get(key)
+            if t is None:
+                raise ScenarioError(f"weights: unknown transition {key!r}")
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
+                raise ScenarioError(f"weights.{key}: must be a non-negative number, got {value!r}")
+            w[t] = float(value)
+        w.setflags(write=False)
+        return cls(
+            name=name,
+            workspace=workspace,
+            observation=observation,
+            net=net,
+            robots=names,
+            starts=starts,
+            regions=MappingProxyType(regs),
+            task=formula,
+            secret=tuple(secret),
+            hide=hide,
+            horizon=horizon,
+            weights=w,
+            max_horizon=max_horizon,
+        )
+
+    def replace(self, **changes) -> Problem:
+        """A copy with some fields changed (``horizon=5``, ``secret=("r1",)``, ...)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
+    @cached_property
+    def secret_index(self) -> tuple[int, ...]:
+        return tuple(self.robots.index(s) for s in self.secret)
+
+    @cached_property
+    def fragment(self) -> Fragment | None:
+        """The task's Y ∧ A ∧ U groups, or None outside the paper's fragment."""
+        return paper_fragment(self.task)
+
+    @cached_property
+    def forbidden(self) -> frozenset[int]:
+        """Cells no real robot may enter: regions under a top-level ``!visit(R)``."""
+        names = [
+            c.arg.region
+            for c in conjuncts(self.task)
+            if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit"
+        ]
+        return frozenset().union(*(self.regions[n] for n in names))

@@ -1,0 +1,40 @@
+"""Solver backends: one module each, found by name in ``BACKENDS``."""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from ..errors import SolverError
+from .base import Backend, SolverOptions, SolverResult
+
+# name -> "module:class"; imported only when asked for, so optional extras stay optional.
+BACKENDS: dict[str, str] = {
+    "highs": "opaqueplan.solvers.highs:HighsBackend",
+}
+
+
+def get_backend(name: str) -> Backend:
+    """The backend called ``name``; a clear error if unknown or not installed."""
+    spec = BACKENDS.get(name)
+    if spec is None:
+        raise SolverError(f"solver: unknown solver {name!r} (known: {', '.join(BACKENDS)})")
+    module, cls = spec.split(":")
+    backend = getattr(import_module(module), cls)()
+    if not backend.available():
+        raise SolverError(f"solver: {name!r} is not installed (pip install 'opaqueplan[{name}]')")
+    return backend
+
+
+def installed_backends() -> list[str]:
+    """Names of the backends whose packages can be imported here."""
+    out = []
+    for name in BACKENDS:
+        try:
+            get_backend(name)
+        except SolverError:
+            continue
+        out.append(name)
+    return out
+
+
+__all__ = ["BACKENDS", "Backend", "SolverOptions", "SolverResult", "get_backend", "installed_backends"]

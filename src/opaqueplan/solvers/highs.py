@@ -1,0 +1,138 @@
+"""HiGHS through highspy: the default backend, always installed."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+from ..errors import SolverError
+from ..milp import MILP
+from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult
+
+# HighsModelStatus name -> project status; "time_limit" becomes "feasible"
+# below when an incumbent exists (a time limit with a solution is a result).
+STATUS = {
+    "kOptimal": OPTIMAL,
+    "kInfeasible": INFEASIBLE,
+    "kUnboundedOrInfeasible": INFEASIBLE,
+    "kTimeLimit": TIME_LIMIT,
+    "kIterationLimit": TIME_LIMIT,
+    "kSolutionLimit": TIME_LIMIT,
+    "kInterrupt": TIME_LIMIT,
+    "kHighsInterrupt": TIME_LIMIT,
+    "kObjectiveBound": TIME_LIMIT,
+    "kObjectiveTarget": TIME_LIMIT,
+    "kMemoryLimit": ERROR,
+    "kUnbounded": ERROR,
+    "kModelEmpty": OPTIMAL,
+}
+
+
+def new_highs():
+    """A ``highspy.Highs`` without the banner its constructor prints to stdout."""
+    import highspy
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    return h
+
+
+class HighsBackend:
+    name = "highs"
+
+    def available(self) -> bool:
+        try:
+            import highspy  # noqa: F401
+        except ImportError:
+            return False
+        return True
+
+    def make(self, milp: MILP, options: SolverOptions):
+        """A ``highspy.Highs`` object with the model and options passed in."""
+        import highspy
+
+        h = new_highs()
+        h.setOptionValue("output_flag", bool(options.verbose))
+        if options.time_limit is not None:
+            h.setOptionValue("time_limit", float(options.time_limit))
+        if options.threads is not None:
+            h.setOptionValue("threads", int(options.threads))
+        if options.mip_gap is not None:
+            h.setOptionValue("mip_rel_gap", float(options.mip_gap))
+        h.setOptionValue("random_seed", int(options.seed))
+        A = milp.A.tocsc()
+        # The flat passModel overload is far faster than building highspy expressions.
+        status = h.passModel(
+            milp.n_cols,
+            milp.n_rows,
+            int(A.nnz),
+            1,  # MatrixFormat::kColwise
+            1,  # ObjSense::kMinimize
+            float(milp.offset),
+            np.ascontiguousarray(milp.c, dtype=np.float64),
+            np.ascontiguousarray(milp.col_lower, dtype=np.float64),
+            np.ascontiguousarray(milp.col_upper, dtype=np.float64),
+            np.ascontiguousarray(milp.row_lower, dtype=np.float64),
+            np.ascontiguousarray(milp.row_upper, dtype=np.float64),
+            A.indptr.astype(np.int32),
+            A.indices.astype(np.int32),
+            A.data.astype(np.float64),
+            milp.integrality.astype(np.int32),
+        )
+        if status != highspy.HighsStatus.kOk:
+            raise SolverError(f"highs: the model was refused ({status.name})")
+        if options.mip_start is not None:
+            h.setSolution(highspy.HighsSolution())  # reset
+            sol = highspy.HighsSolution()
+            sol.col_value = list(np.asarray(options.mip_start, dtype=float))
+            sol.value_valid = True
+            h.setSolution(sol)
+        return h
+
+    def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
+        t0 = time.perf_counter()
+        h = self.make(milp, options)
+        h.run()
+        elapsed = time.perf_counter() - t0
+        raw = h.getModelStatus().name
+        status = STATUS.get(raw, ERROR)
+        info = h.getInfo()
+        has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
+        x = np.asarray(h.getSolution().col_value, dtype=float) if has_x else None
+        if status == TIME_LIMIT and x is not None:
+            status = FEASIBLE
+        if status == OPTIMAL and x is None and milp.n_cols:
+            status = ERROR
+        mip = bool(milp.integrality.any())
+        gap = float(info.mip_gap) if mip and x is not None else (0.0 if x is not None else None)
+        bound = float(info.mip_dual_bound) if mip else (float(info.objective_function_value) if x is not None else None)
+        return SolverResult(
+            status=status,
+            raw_status=raw,
+            x=x,
+            objective=float(info.objective_function_value) if x is not None else None,
+            bound=bound,
+            gap=gap,
+            time=elapsed,
+            nodes=int(info.mip_node_count) if mip else None,
+        )
+
+    def write(self, milp: MILP, path: str) -> None:
+        """Write the model as MPS or LP (by the file's extension)."""
+        h = self.make(milp, SolverOptions())
+        # Names make the file readable; HiGHS would write c0, r0, ... otherwise.
+        for j, name in enumerate(milp.col_names):
+            h.passColName(j, name)
+        for i, name in enumerate(milp.row_names):
+            h.passRowName(i, name)
+        h.writeModel(path)

@@ -1,0 +1,360 @@
+"""Boolean task formulas over regions: grammar, parser, evaluation, the paper's fragment.
+
+Grammar (loosest binding first)::
+
+    formula := implies
+    implies := or ( '->' implies )?          right associative
+    or      := and ( '|' and )*              also '∨'
+    and     := not ( '&' not )*              also '∧'
+    not     := '!' not | atom                also '¬'
+    atom    := 'visit(' R ')' | 'final(' R ')' | 'true' | 'false' | '(' formula ')'
+             | Πk | Pik | PIk  (visit)       | πk | pik  (final)
+
+In the paper's notation, ``Π1`` is "region 1 is visited along the
+trajectories" and ``π1`` is "region 1 is occupied at the end"; ``Πk`` refers
+to the region named ``Πk``, ``Pik``, ``PIk`` or ``Pk``, whichever exists.
+
+Examples
+--------
+>>> f = parse("(Π1 ∨ Π3) ∧ Π2 ∧ ¬Π5 ∧ π4 ∧ π6", regions=["P1", "P2", "P3", "P4", "P5", "P6"])
+>>> str(f)
+'(visit(P1) | visit(P3)) & visit(P2) & !visit(P5) & final(P4) & final(P6)'
+>>> paper_fragment(f)
+Fragment(visit_groups=(('P1', 'P3'), ('P2',)), avoid=('P5',), final_groups=(('P4',), ('P6',)))
+>>> evaluate(f, visited={"P1", "P2"}, final={"P4", "P6"})
+True
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Collection, Iterable
+from dataclasses import dataclass
+
+from .errors import SpecError
+
+
+# -- AST ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class Const:
+    value: bool
+
+    def __str__(self) -> str:
+        return "true" if self.value else "false"
+
+
+@dataclass(frozen=True)
+class Atom:
+    """``visit(region)`` (kind ``'visit'``) or ``final(region)`` (kind ``'final'``)."""
+
+    kind: str
+    region: str
+
+    def __str__(self) -> str:
+        return f"{self.kind}({self.region})"
+
+
+@dataclass(frozen=True)
+class Not:
+    arg: Formula
+
+    def __str__(self) -> str:
+        return f"!{_wrap(self.arg, Not)}"
+
+
+@dataclass(frozen=True)
+class And:
+    args: tuple[Formula, ...]
+
+    def __str__(self) -> str:
+        return " & ".join(_wrap(a, And) for a in self.args)
+
+
+@dataclass(frozen=True)
+class Or:
+    args: tuple[Formula, ...]
+
+    def __str__(self) -> str:
+        return " | ".join(_wrap(a, Or) for a in self.args)
+
+
+@dataclass(frozen=True)
+class Implies:
+    left: Formula
+    right: Formula
+
+    def __str__(self) -> str:
+        return f"{_wrap(self.left, Or)} -> {_wrap(self.right, Implies)}"
+
+
+Formula = Const | Atom | Not | And | Or | Implies
+_RANK = {Implies: 0, Or: 1, And: 2, Not: 3}
+
+
+def _wrap(f: Formula, parent: type) -> str:
+    rank = _RANK.get(type(f), 4)
+    return f"({f})" if rank <= _RANK[parent] and not (type(f) is parent and parent in (And, Or)) else str(f)
+
+
+# -- parsing -------------------------------------------------------------------
+_TOKEN = re.compile(
+    r"\s*(?:(?P<op>->|→|[!¬&∧|∨()])|(?P<word>[^\W\d]\w*)|(?P<bad>\S))",
+    re.UNICODE,
+)
+_PAPER = re.compile(r"^(Π|PI|Pi|π|pi)(\w+)$")
+_OPS = {"¬": "!", "∧": "&", "∨": "|", "→": "->"}
+
+
+@dataclass(frozen=True)
+class _Tok:
+    kind: str  # 'op', 'word', 'end'
+    text: str
+    pos: int
+
+
+def _tokenize(text: str) -> list[_Tok]:
+    toks: list[_Tok] = []
+    i = 0
+    while i < len(text):
+        m = _TOKEN.match(text, i)
+        if m is None or m.end() == i:  # only trailing blanks are left
+            break
+        start = m.start(m.lastgroup) if m.lastgroup else m.start()
+        if m.group("bad") is not None:
+            raise SpecError(f"task: unexpected character {m.group('bad')!r} at position {start + 1}")
+        if m.group("op") is not None:
+            toks.append(_Tok("op", _OPS.get(m.group("op"), m.group("op")), start))
+        else:
+            toks.append(_Tok("word", m.group("word"), start))
+        i = m.end()
+    toks.append(_Tok("end", "", len(text)))
+    return toks
+
+
+class _Parser:
+    def __init__(self, text: str, regions: Collection[str] | None) -> None:
+        self.text = text
+        self.toks = _tokenize(text)
+        self.i = 0
+        self.regions = regions
+
+    def peek(self) -> _Tok:
+        return self.toks[self.i]
+
+    def error(self, what: str, tok: _Tok | None = None) -> SpecError:
+        tok = tok or self.peek()
+        near = f"{tok.text!r}" if tok.kind != "end" else "the end"
+        return SpecError(f"task: {what} at position {tok.pos + 1} (found {near}) in {self.text!r}")
+
+    def expect(self, text: str) -> None:
+        tok = self.peek()
+        if tok.kind != "op" or tok.text != text:
+            raise self.error(f"expected {text!r}")
+        self.i += 1
+
+    def parse(self) -> Formula:
+        if self.peek().kind == "end":
+            raise SpecError("task: the formula is empty")
+        f = self.implies()
+        if self.peek().kind != "end":
+            raise self.error("expected an operator or the end")
+        return f
+
+    def implies(self) -> Formula:
+        left = self.disj()
+        if self.peek().text == "->" and self.peek().kind == "op":
+            self.i += 1
+            return Implies(left, self.implies())
+        return left
+
+    def _chain(self, op: str, sub, node):
+        args = [sub()]
+        while self.peek().kind == "op" and self.peek().text == op:
+            self.i += 1
+            args.append(sub())
+        return args[0] if len(args) == 1 else node(tuple(args))
+
+    def disj(self) -> Formula:
+        return self._chain("|", self.conj, Or)
+
+    def conj(self) -> Formula:
+        return self._chain("&", self.neg, And)
+
+    def neg(self) -> Formula:
+        tok = self.peek()
+        if tok.kind == "op" and tok.text == "!":
+            self.i += 1
+            return Not(self.neg())
+        return self.atom()
+
+    def atom(self) -> Formula:
+        tok = self.peek()
+        if tok.kind == "op" and tok.text == "(":
+            self.i += 1
+            f = self.implies()
+            self.expect(")")
+            return f
+        if tok.kind != "word":
+            raise self.error("expected visit(R), final(R), true, false or '('")
+        self.i += 1
+        word = tok.text
+        if word in ("true", "false"):
+            return Const(word == "true")
+        if word in ("visit", "final"):
+            self.expect("(")
+            name = self.peek()
+            if name.kind != "word":
+                raise self.error("expected a region name")
+            self.i += 1
+            self.expect(")")
+            return Atom(word, self._region(name.text, name))
+        m = _PAPER.match(word)
+        if m:
+            kind = "final" if m.group(1) in ("π", "pi") else "visit"
+            return Atom(kind, self._paper_region(m.group(2), tok))
+        raise self.error("expected visit(R), final(R), true, false or '('", tok)
+
+    def _region(self, name: str, tok: _Tok) -> str:
+        if self.regions is not None and name not in self.regions:
+            known = ", ".join(sorted(self.regions)) or "none"
+            raise SpecError(
+                f"task: unknown region {name!r} at position {tok.pos + 1} (regions: {known})"
+            )
+        return name
+
+    def _paper_region(self, suffix: str, tok: _Tok) -> str:
+        candidates = [f"Π{suffix}", f"Pi{suffix}", f"PI{suffix}", f"P{suffix}", f"π{suffix}", f"pi{suffix}"]
+        if self.regions is None:
+            return f"P{suffix}"
+        for c in candidates:
+            if c in self.regions:
+                return c
+        known = ", ".join(sorted(self.regions)) or "none"
+        raise SpecError(
+            f"task: {tok.text!r} at position {tok.pos + 1} names no region "
+            f"(looked for P{suffix}, Pi{suffix}, Π{suffix}; regions: {known})"
+        )
+
+
+def parse(text: str, regions: Collection[str] | None = None) -> Formula:
+    """Parse a task formula; with ``regions`` given, unknown region names are errors."""
+    if not isinstance(text, str):
+        raise SpecError(f"task: {text!r} is not a formula string")
+    return _Parser(text, regions).parse()
+
+
+# -- semantics -----------------------------------------------------------------
+def atoms(f: Formula) -> tuple[Atom, ...]:
+    """The distinct atoms of ``f``, in order of first appearance."""
+    out: dict[Atom, None] = {}
+
+    def walk(g: Formula) -> None:
+        if isinstance(g, Atom):
+            out[g] = None
+        elif isinstance(g, Not):
+            walk(g.arg)
+        elif isinstance(g, (And, Or)):
+            for a in g.args:
+                walk(a)
+        elif isinstance(g, Implies):
+            walk(g.left)
+            walk(g.right)
+
+    walk(f)
+    return tuple(out)
+
+
+def conjuncts(f: Formula) -> tuple[Formula, ...]:
+    """The top-level clauses of ``f`` (nested conjunctions flattened)."""
+    if isinstance(f, And):
+        return tuple(c for a in f.args for c in conjuncts(a))
+    return (f,)
+
+
+def evaluate(f: Formula, visited: Iterable[str], final: Iterable[str]) -> bool:
+    """Truth of ``f`` given the regions visited along the trajectories and those occupied at the end."""
+    vis, fin = frozenset(visited), frozenset(final)
+    return _eval(f, vis, fin)
+
+
+def _eval(f: Formula, vis: frozenset[str], fin: frozenset[str]) -> bool:
+    if isinstance(f, Const):
+        return f.value
+    if isinstance(f, Atom):
+        return f.region in (vis if f.kind == "visit" else fin)
+    if isinstance(f, Not):
+        return not _eval(f.arg, vis, fin)
+    if isinstance(f, And):
+        return all(_eval(a, vis, fin) for a in f.args)
+    if isinstance(f, Or):
+        return any(_eval(a, vis, fin) for a in f.args)
+    return (not _eval(f.left, vis, fin)) or _eval(f.right, vis, fin)
+
+
+def truth_table(f: Formula, order: tuple[Atom, ...]) -> list[bool]:
+    """``table[mask]`` is the truth of ``f`` when exactly the atoms whose bit is set in ``mask`` hold."""
+    table = []
+    for mask in range(1 << len(order)):
+        held = [a for i, a in enumerate(order) if mask >> i & 1]
+        table.append(
+            _eval(
+                f,
+                frozenset(a.region for a in held if a.kind == "visit"),
+                frozenset(a.region for a in held if a.kind == "final"),
+            )
+        )
+    return table
+
+
+@dataclass(frozen=True)
+class Fragment:
+    """The paper's φ = Y ∧ A ∧ U: groups of regions, each group a disjunction."""
+
+    visit_groups: tuple[tuple[str, ...], ...]
+    avoid: tuple[str, ...]
+    final_groups: tuple[tuple[str, ...], ...]
+
+
+def paper_fragment(f: Formula) -> Fragment | None:
+    """The groups of ``f`` if it is in the paper's fragment Y ∧ A ∧ U, else None."""
+    clauses = f.args if isinstance(f, And) else (f,)
+    visit: list[tuple[str, ...]] = []
+    avoid: list[str] = []
+    final: list[tuple[str, ...]] = []
+    for c in clauses:
+        if isinstance(c, Const) and c.value:
+            continue
+        if isinstance(c, And):
+            sub = paper_fragment(c)
+            if sub is None:
+                return None
+            visit += sub.visit_groups
+            avoid += sub.avoid
+            final += sub.final_groups
+            continue
+        if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit":
+            avoid.append(c.arg.region)
+            continue
+        disj = _flat_or(c)
+        if disj is None:
+            return None
+        kinds = {a.kind for a in disj}
+        if len(kinds) != 1:
+            return None
+        group = tuple(dict.fromkeys(a.region for a in disj))
+        (visit if kinds == {"visit"} else final).append(group)
+    return Fragment(tuple(visit), tuple(dict.fromkeys(avoid)), tuple(final))
+
+
+def _flat_or(f: Formula) -> list[Atom] | None:
+    if isinstance(f, Atom):
+        return [f]
+    if isinstance(f, Or):
+        out: list[Atom] = []
+        for a in f.args:
+            sub = _flat_or(a)
+            if sub is None:
+                return None
+            out += sub
+        return out
+    return None

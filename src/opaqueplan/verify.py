@@ -1,0 +1,243 @@
+"""The independent verifier: replays a plan on the net and computes what the intruder knows.
+
+It shares no code with any engine. For each robot it checks the timing rules
+(at most one transition per sub-step, unobservable ones only on odd
+sub-steps, observable ones only on even ones, each enabled where fired),
+evaluates the task on the replayed markings, and for each secret robot
+computes the intruder's estimate: the cells it may be in at the end given
+its observations and known start (``hide: final``), or the start cells
+consistent with the observations and its known final cell (``hide:
+initial``). A secret robot is hidden iff its estimate has two cells or more.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.plan import Plan
+>>> p = paper_problem(secret=("r1",))
+>>> plan = Plan.from_dict({"horizon": 4, "robots": {"r1": {"firings": ["t3", "t17", "t18", "t15"]},
+...                                                  "r2": {"firings": ["t48", "t40"]}}}, p)
+>>> report = verify(p, plan)
+>>> report.ok, report.cost, report.estimates["r1"]
+(True, 6.0, ('s6', 's14'))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from .observation import natural_key
+from .petrinet import LabeledPetriNet
+from .plan import Plan
+from .problem import Problem
+from .spec import evaluate
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """The verifier's findings; ``ok`` is True iff ``errors`` is empty."""
+
+    ok: bool
+    errors: tuple[str, ...]
+    cost: float
+    task_satisfied: bool
+    visited_regions: tuple[str, ...]
+    final_regions: tuple[str, ...]
+    estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    untimed_estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "ok": self.ok,
+            "errors": list(self.errors),
+            "cost": self.cost,
+            "task_satisfied": self.task_satisfied,
+            "visited_regions": list(self.visited_regions),
+            "final_regions": list(self.final_regions),
+            "intruder_estimates": {k: list(v) for k, v in self.estimates.items()},
+            "untimed_estimates": {k: list(v) for k, v in self.untimed_estimates.items()},
+        }
+
+
+def _sorted_cells(net: LabeledPetriNet, cells: Iterable[int]) -> tuple[str, ...]:
+    return tuple(sorted((net.places[c] for c in cells), key=natural_key))
+
+
+def _moves(net: LabeledPetriNet, forward: bool) -> list[list[tuple[int, int]]]:
+    """Per place, the (label id, other place) of each move out of it (forward) or into it."""
+    out: list[list[tuple[int, int]]] = [[] for _ in net.places]
+    for t in range(net.n_transitions):
+        a, b, lab = int(net.src[t]), int(net.dst[t]), int(net.label_id[t])
+        if forward:
+            out[a].append((lab, b))
+        else:
+            out[b].append((lab, a))
+    return out
+
+
+def _step(moves, cells: set[int], label: int) -> set[int]:
+    return {o for c in cells for lab, o in moves[c] if lab == label}
+
+
+def _eps_closure(moves, cells: set[int]) -> set[int]:
+    todo, seen = list(cells), set(cells)
+    while todo:
+        c = todo.pop()
+        for lab, o in moves[c]:
+            if lab < 0 and o not in seen:
+                seen.add(o)
+                todo.append(o)
+    return seen
+
+
+def observations(net: LabeledPetriNet, path: Sequence[int]) -> list[int | None]:
+    """What the intruder sees at each sub-step 1..2h: a label id, or None for nothing."""
+    out: list[int | None] = []
+    for a, b in zip(path, path[1:]):
+        if a == b:
+            out.append(None)
+        else:
+            lab = int(net.label_id[net.move[(a, b)]])
+            out.append(lab if lab >= 0 else None)
+    return out
+
+
+def timed_estimate(net: LabeledPetriNet, obs: Sequence[int | None], known: int, hide: str) -> set[int]:
+    """Cells consistent with the per-sub-step observations ``obs``.
+
+    ``hide='final'``: final cells reachable from the known start ``known``;
+    ``hide='initial'``: start cells from which the known final cell ``known`` is reached.
+    """
+    forward = hide == "final"
+    moves = _moves(net, forward)
+    cells = {known}
+    steps = range(len(obs)) if forward else range(len(obs) - 1, -1, -1)
+    for k in steps:
+        substep = k + 1
+        if substep % 2 == 1:  # odd: an unobservable move or none, the intruder sees nothing either way
+            cells = cells | _step(moves, cells, -1)
+        elif obs[k] is not None:  # even: an observable move (silence means the robot stayed)
+            cells = _step(moves, cells, obs[k])
+    return cells
+
+
+def untimed_estimate(net: LabeledPetriNet, word: Sequence[int], known: int, hide: str) -> set[int]:
+    """Like :func:`timed_estimate`, for an intruder who sees only the label word, not its timing."""
+    forward = hide == "final"
+    moves = _moves(net, forward)
+    cells = _eps_closure(moves, {known})
+    for lab in word if forward else reversed(word):
+        cells = _eps_closure(moves, _step(moves, cells, lab))
+    return cells
+
+
+def _replay(net: LabeledPetriNet, path: Sequence[int], who: str, errors: list[str]) -> None:
+    for k, (a, b) in enumerate(zip(path, path[1:]), start=1):
+        if a == b:
+            continue
+        t = net.move.get((a, b))
+        if t is None:
+            errors.append(f"{who}: sub-step {k}: no transition moves {net.places[a]} -> {net.places[b]}")
+            continue
+        observable = bool(net.observable[t])
+        if k % 2 == 1 and observable:
+            errors.append(f"{who}: sub-step {k} is unobservable-only, but {net.describe(t)} is observable")
+        if k % 2 == 0 and not observable:
+            errors.append(f"{who}: sub-step {k} is observable-only, but {net.describe(t)} is unobservable")
+
+
+def verify(problem: Problem, plan: Plan) -> VerificationReport:
+    """Check ``plan`` against ``problem`` from scratch; see the module docstring."""
+    net = problem.net
+    h = plan.horizon
+    ws = problem.workspace
+    errors: list[str] = []
+    paths: dict[str, list[int]] = {}
+    cost = 0.0
+    for r in plan.robots:
+        path = [ws.index[c] for c in r.path]
+        paths[r.name] = path
+        start = problem.starts[problem.robots.index(r.name)]
+        if len(path) != 2 * h + 1:
+            errors.append(f"{r.name}: the path has {len(path)} markings, horizon {h} needs {2 * h + 1}")
+        if path and path[0] != start:
+            errors.append(f"{r.name}: the path starts in {r.path[0]}, the robot starts in {net.places[start]}")
+        _replay(net, path, r.name, errors)
+        cost += sum(float(problem.weights[net.move[(a, b)]]) for a, b in zip(path, path[1:]) if (a, b) in net.move)
+    missing = [r for r in problem.robots if r not in paths]
+    if missing:
+        errors.append(f"the plan has no path for robot {missing[0]}")
+    if abs(cost - plan.cost) > 1e-6:
+        errors.append(f"the plan claims cost {plan.cost:g}, its firings cost {cost:g}")
+
+    visited = {rn for rn, cells in problem.regions.items() if any(c in cells for p in paths.values() for c in p[1:])}
+    final = {rn for rn, cells in problem.regions.items() if any(p and p[-1] in cells for p in paths.values())}
+    satisfied = evaluate(problem.task, visited, final)
+    if not satisfied:
+        errors.append(
+            f"the task {problem.task} is not fulfilled (visited: {sorted(visited) or 'none'}, "
+            f"occupied at the end: {sorted(final) or 'none'})"
+        )
+
+    estimates: dict[str, tuple[str, ...]] = {}
+    untimed: dict[str, tuple[str, ...]] = {}
+    what = "final cell" if problem.hide == "final" else "start cell"
+    for r in plan.robots:
+        if r.name not in problem.secret or len(paths[r.name]) != 2 * h + 1:
+            continue
+        path = paths[r.name]
+        obs = observations(net, path) if (all((a, b) in net.move for a, b in zip(path, path[1:]) if a != b)) else None
+        if obs is None:
+            continue
+        known = path[0] if problem.hide == "final" else path[-1]
+        est = timed_estimate(net, obs, known, problem.hide)
+        estimates[r.name] = _sorted_cells(net, est)
+        word = [o for o in obs if o is not None]
+        untimed[r.name] = _sorted_cells(net, untimed_estimate(net, word, known, problem.hide))
+        if len(est) < 2:
+            errors.append(
+                f"{r.name}: the intruder knows {r.name}'s {what}: its estimate is {{{', '.join(estimates[r.name])}}}"
+            )
+        if r.twin is not None:
+            _check_twin(problem, r.name, path, [ws.index[c] for c in r.twin.path], obs, errors)
+
+    return VerificationReport(
+        ok=not errors,
+        errors=tuple(errors),
+        cost=cost,
+        task_satisfied=satisfied,
+        visited_regions=tuple(sorted(visited, key=natural_key)),
+        final_regions=tuple(sorted(final, key=natural_key)),
+        estimates=estimates,
+        untimed_estimates=untimed,
+    )
+
+
+def _check_twin(problem: Problem, name: str, path: list[int], twin: list[int], obs, errors: list[str]) -> None:
+    net = problem.net
+    who = f"{name}'s twin"
+    if len(twin) != len(path):
+        errors.append(f"{who}: the path has {len(twin)} markings, not {len(path)}")
+        return
+    before = len(errors)
+    _replay(net, twin, who, errors)
+    if len(errors) > before:
+        return
+    if problem.hide == "final":
+        if twin[0] != path[0]:
+            errors.append(f"{who}: starts in {net.places[twin[0]]}, not in {name}'s start {net.places[path[0]]}")
+        if twin[-1] == path[-1]:
+            errors.append(f"{who}: ends in {net.places[twin[-1]]}, the same final cell as {name}")
+    else:
+        if twin[-1] != path[-1]:
+            errors.append(f"{who}: ends in {net.places[twin[-1]]}, not in {name}'s final cell {net.places[path[-1]]}")
+        if twin[0] == path[0]:
+            errors.append(f"{who}: starts in {net.places[twin[0]]}, the same start as {name}")
+    tobs = observations(net, twin)
+    for k, (a, b) in enumerate(zip(obs, tobs), start=1):
+        if a != b:
+            la = net.alphabet[a] if a is not None else "nothing"
+            lb = net.alphabet[b] if b is not None else "nothing"
+            errors.append(f"{who}: at sub-step {k} the intruder sees {lb}, but {la} for {name}")
+            break

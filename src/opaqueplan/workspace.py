@@ -1,0 +1,173 @@
+"""Workspaces: the cells robots move on and the moves between them.
+
+A grid is 4-connected and obstacle cells do not exist as cells. Grid cells
+are named ``s1 … s{rows*cols}`` row by row from the top-left, so a name
+never changes when obstacles are added; ``[x, y]`` (x = column, y = row)
+names the same cell. Edges are listed in the paper's order (Fig. 2): cells
+in row-major order, for each cell first the edge to its right neighbour,
+then the edge to its lower neighbour.
+
+Examples
+--------
+>>> ws = Workspace.grid(4, 4)
+>>> ws.n_cells, len(ws.edges)
+(16, 24)
+>>> ws.cells[ws.resolve("s6")], ws.cells[ws.resolve([1, 1])]
+('s6', 's6')
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from .errors import ScenarioError
+
+_GRID_NAME = re.compile(r"^s(\d+)$")
+_COORD_TEXT = re.compile(r"^\s*\[\s*(-?\d+)\s*,\s*(-?\d+)\s*\]\s*$")
+
+
+@dataclass(frozen=True, eq=False)
+class Workspace:
+    """Cells (places of the net), undirected edges, optional coordinates.
+
+    Attributes
+    ----------
+    cells : names of the cells, in place order.
+    edges : pairs of cell indices ``(a, b)``; each gives the moves a->b then b->a.
+    coords : ``(x, y)`` per cell (x = column, y = row), or None for a graph without them.
+    rows, cols : grid size, or None for a graph.
+    """
+
+    cells: tuple[str, ...]
+    edges: tuple[tuple[int, int], ...]
+    coords: tuple[tuple[int, int], ...] | None = None
+    rows: int | None = None
+    cols: int | None = None
+    kind: str = "grid"
+    metadata: dict = field(default_factory=dict, compare=False)
+
+    # -- constructors ---------------------------------------------------------
+    @classmethod
+    def grid(cls, rows: int, cols: int, obstacles: Iterable[tuple[int, int]] = ()) -> Workspace:
+        """A 4-connected ``rows`` x ``cols`` grid; ``obstacles`` are ``(x, y)`` pairs."""
+        blocked = set(obstacles)
+        free = [[(x, y) not in blocked for x in range(cols)] for y in range(rows)]
+        return cls.from_free_mask(free)
+
+    @classmethod
+    def from_free_mask(cls, free: Sequence[Sequence[bool]], kind: str = "grid") -> Workspace:
+        """A grid from a row-major mask (``free[y][x]`` is True for a free cell)."""
+        rows = len(free)
+        cols = len(free[0]) if rows else 0
+        index: dict[tuple[int, int], int] = {}
+        names: list[str] = []
+        coords: list[tuple[int, int]] = []
+        for y in range(rows):
+            for x in range(cols):
+                if free[y][x]:
+                    index[(x, y)] = len(names)
+                    names.append(f"s{y * cols + x + 1}")
+                    coords.append((x, y))
+        edges: list[tuple[int, int]] = []
+        for (x, y), a in index.items():  # dicts keep row-major insertion order
+            right = index.get((x + 1, y))
+            if right is not None:
+                edges.append((a, right))
+            down = index.get((x, y + 1))
+            if down is not None:
+                edges.append((a, down))
+        return cls(tuple(names), tuple(edges), tuple(coords), rows, cols, kind)
+
+    @classmethod
+    def graph(
+        cls,
+        cells: Sequence[str],
+        edges: Iterable[tuple[str, str]],
+        coords: Sequence[tuple[int, int]] | None = None,
+    ) -> Workspace:
+        """An explicit graph; ``edges`` are pairs of cell names, each traversable both ways."""
+        if len(set(cells)) != len(cells):
+            dup = next(c for c in cells if list(cells).count(c) > 1)
+            raise ScenarioError(f"workspace.graph.cells: duplicate cell {dup!r}")
+        pos = {c: i for i, c in enumerate(cells)}
+        out: list[tuple[int, int]] = []
+        seen: set[frozenset[int]] = set()
+        for a, b in edges:
+            for end in (a, b):
+                if end not in pos:
+                    raise ScenarioError(f"workspace.graph.edges: unknown cell {end!r}")
+            if a == b:
+                raise ScenarioError(f"workspace.graph.edges: self-loop on {a!r}")
+            key = frozenset((pos[a], pos[b]))
+            if key not in seen:
+                seen.add(key)
+                out.append((pos[a], pos[b]))
+        return cls(tuple(cells), tuple(out), tuple(coords) if coords is not None else None, kind="graph")
+
+    # -- lookups ----------------------------------------------------------------
+    @property
+    def n_cells(self) -> int:
+        return len(self.cells)
+
+    @cached_property
+    def index(self) -> dict[str, int]:
+        """Cell name -> place index."""
+        return {c: i for i, c in enumerate(self.cells)}
+
+    @cached_property
+    def coord_index(self) -> dict[tuple[int, int], int]:
+        """``(x, y)`` -> place index (empty for a graph without coordinates)."""
+        return {xy: i for i, xy in enumerate(self.coords or ())}
+
+    @cached_property
+    def neighbours(self) -> tuple[tuple[int, ...], ...]:
+        adj: list[list[int]] = [[] for _ in self.cells]
+        for a, b in self.edges:
+            adj[a].append(b)
+            adj[b].append(a)
+        return tuple(tuple(n) for n in adj)
+
+    def resolve(self, ref: object, key: str = "cell") -> int:
+        """Place index of a cell written as ``"s5"``, ``[x, y]`` or ``"[x, y]"``.
+
+        ``key`` names the scenario key in the error message.
+        """
+        if isinstance(ref, str):
+            if ref in self.index:
+                return self.index[ref]
+            m = _COORD_TEXT.match(ref)
+            if m:
+                ref = [int(m.group(1)), int(m.group(2))]
+            else:
+                raise ScenarioError(f"{key}: unknown cell {ref!r}{self._why_unknown(ref)}")
+        if (
+            isinstance(ref, (list, tuple))
+            and len(ref) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in ref)
+        ):
+            xy = (ref[0], ref[1])
+            if xy in self.coord_index:
+                return self.coord_index[xy]
+            if self.rows is not None and self.cols is not None:
+                if 0 <= xy[0] < self.cols and 0 <= xy[1] < self.rows:
+                    raise ScenarioError(f"{key}: cell [{xy[0]}, {xy[1]}] is an obstacle")
+                raise ScenarioError(
+                    f"{key}: cell [{xy[0]}, {xy[1]}] is off the {self.cols}x{self.rows} map"
+                )
+            raise ScenarioError(f"{key}: unknown cell [{xy[0]}, {xy[1]}]")
+        raise ScenarioError(f"{key}: {ref!r} is not a cell (write 's5' or [x, y])")
+
+    def _why_unknown(self, name: str) -> str:
+        m = _GRID_NAME.match(name)
+        if m and self.rows is not None and self.cols is not None:
+            k = int(m.group(1))
+            if 1 <= k <= self.rows * self.cols:
+                return " (an obstacle)"
+            return f" (off the map: cells are s1..s{self.rows * self.cols})"
+        return ""
+
+    def xy(self, cell: int) -> tuple[int, int] | None:
+        return self.coords[cell] if self.coords is not None else None
