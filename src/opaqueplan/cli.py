@@ -1,0 +1,258 @@
+"""The ``opaqueplan`` command line.
+
+Exit status: 0 with a plan (or a plan that verifies), 1 when there is
+provably none (or the plan fails verification), 2 for invalid input,
+3 when a limit stopped the search without a plan, 4 when an engine's plan
+fails the verifier (a bug: that plan is never shown).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .errors import OpaqueplanError, ScenarioError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Security-preserving multi-robot path planning (Shi et al., labeled Petri nets).",
+)
+
+EngineOpt = Annotated[str, typer.Option("--engine", "-e", help="paper-ilp, ilp, search or auto.")]
+HorizonOpt = Annotated[str | None, typer.Option("--horizon", "-H", help="Horizon h, or 'auto'.")]
+TimeOpt = Annotated[float | None, typer.Option("--time-limit", "-t", help="Seconds for the solver.")]
+SolverOpt = Annotated[str, typer.Option("--solver", help="MILP backend for the ILP engines.")]
+JsonOpt = Annotated[Path | None, typer.Option("--json", "-o", help="Write the plan as JSON here.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
+
+
+def _console(stderr: bool = False):
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False, soft_wrap=True)
+
+
+def _fail(exc: OpaqueplanError) -> None:
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    print(f"error: {msg}", file=sys.stderr)
+    raise typer.Exit(exc.exit_code)
+
+
+def _parse_horizon(text: str | None) -> int | None | str:
+    """None: keep the scenario's; 'auto'; or a positive int."""
+    if text is None:
+        return None
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        h = int(text)
+    except ValueError:
+        raise ScenarioError(f"--horizon: must be a positive integer or 'auto', got {text!r}") from None
+    if h < 1:
+        raise ScenarioError(f"--horizon: must be a positive integer or 'auto', got {text!r}")
+    return h
+
+
+def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Refuse to write over an input file, or over an existing file without --force."""
+    if path is None:
+        return
+    for p in inputs:
+        if p.exists() and path.exists() and path.resolve() == p.resolve():
+            raise ScenarioError(f"{option}: {str(path)!r} is an input file; choose another output")
+    if path.exists() and not force:
+        raise ScenarioError(f"{option}: {str(path)!r} exists (use --force to replace it)")
+    if not path.parent.exists():
+        raise ScenarioError(f"{option}: folder {str(path.parent)!r} does not exist")
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write via a temporary file and rename, so a failure leaves no half-written file."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, inputs, extra=None) -> None:
+    from . import api
+    from .engines import SolveOptions
+
+    h = _parse_horizon(horizon)
+    if h == "auto":
+        problem = problem.replace(horizon=None)
+    elif h is not None:
+        problem = problem.replace(horizon=h)
+    check_output(json_out, "--json", force, inputs)
+    for opt, path in (extra or {}).items():
+        check_output(path, opt, force, inputs)
+    console = _console()
+    chosen = api.pick_engine(problem, engine)
+    if not quiet and engine == "auto":
+        console.print(f"engine auto: using {chosen}")
+    options = SolveOptions(solver=solver, time_limit=time_limit)
+    plan = api.solve(problem, chosen, options=options)
+    if json_out is not None:
+        write_text_atomic(json_out, plan.to_json() + "\n")
+    if not quiet:
+        console.print(plan.summary(), markup=False)
+        s = plan.stats
+        if s is not None:
+            size = f", {s.n_vars} variables, {s.n_rows} rows" if s.n_vars is not None else ""
+            console.print(f"time: build {s.build_time:.3f} s, solve {s.solve_time:.3f} s{size}", markup=False)
+        if json_out is not None:
+            console.print(f"plan written to {json_out}", markup=False)
+    return plan
+
+
+@app.command()
+def solve(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    engine: EngineOpt = "auto",
+    horizon: HorizonOpt = None,
+    time_limit: TimeOpt = None,
+    solver: SolverOpt = "highs",
+    json_out: JsonOpt = None,
+    force: ForceOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Find paths of least total cost that fulfil the task and hide the secret robots."""
+    from .scenario import load
+
+    try:
+        problem = load(scenario)
+        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, (scenario,))
+    except OpaqueplanError as exc:
+        _fail(exc)
+
+
+@app.command()
+def verify(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON (path or firings per robot).")],
+    quiet: QuietOpt = False,
+) -> None:
+    """Replay a plan on the net, check the task and compute the intruder's estimates."""
+    from .plan import Plan
+    from .scenario import load
+    from .verify import verify as run_verify
+
+    try:
+        problem = load(scenario)
+        plan = Plan.load(plan_file, problem)
+    except OpaqueplanError as exc:
+        _fail(exc)
+    report = run_verify(problem, plan)
+    plan = plan.with_report(report)
+    console = _console()
+    if not quiet:
+        console.print(plan.summary(), markup=False)
+    if report.ok:
+        if not quiet:
+            console.print(f"verified: the plan is feasible, cost {report.cost:g}, every secret robot is hidden",
+                          markup=False)
+        return
+    for err in report.errors:
+        print(f"rejected: {err}", file=sys.stderr)
+    raise typer.Exit(1)
+
+
+@app.command()
+def example(
+    name: Annotated[str, typer.Argument(help="paper, paper-r2, paper-both or paper-none.")] = "paper",
+    engine: EngineOpt = "auto",
+    horizon: HorizonOpt = None,
+    time_limit: TimeOpt = None,
+    solver: SolverOpt = "highs",
+    json_out: JsonOpt = None,
+    force: ForceOpt = False,
+    quiet: QuietOpt = False,
+    show: Annotated[bool, typer.Option("--show", help="Print the scenario YAML instead of solving.")] = False,
+) -> None:
+    """Solve a built-in scenario (the paper's Example 1 and its variants)."""
+    from .examples import EXAMPLES, example_yaml
+    from .scenario import loads
+
+    try:
+        if name not in EXAMPLES:
+            raise ScenarioError(f"example: unknown example {name!r} (known: {', '.join(EXAMPLES)})")
+        text = example_yaml(name)
+        if show:
+            print(text, end="")
+            return
+        problem = loads(text, source=f"example {name}")
+        if not quiet:
+            _console().print(f"{name}: {EXAMPLES[name][0]}", markup=False)
+        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, ())
+    except OpaqueplanError as exc:
+        _fail(exc)
+
+
+@app.command()
+def export(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the MILP here (.mps or .lp).")] = None,
+    engine: Annotated[str, typer.Option("--engine", "-e", help="ILP engine whose model to write.")] = "paper-ilp",
+    pnml: Annotated[Path | None, typer.Option("--pnml", help="Write the labeled Petri net as PNML here.")] = None,
+    horizon: HorizonOpt = None,
+    force: ForceOpt = False,
+) -> None:
+    """Write the labeled Petri net (PNML) or an engine's MILP (MPS/LP) for other tools."""
+    from .scenario import load
+
+    try:
+        if output is None and pnml is None:
+            raise ScenarioError("export: give --output model.mps|model.lp and/or --pnml net.pnml")
+        problem = load(scenario)
+        for opt, path in (("--output", output), ("--pnml", pnml)):
+            check_output(path, opt, force, (scenario,))
+        if pnml is not None:
+            from .pnml import to_pnml
+
+            write_text_atomic(pnml, to_pnml(problem.net, problem))
+            print(f"net written to {pnml}")
+        if output is not None:
+            if output.suffix.lower() not in (".mps", ".lp"):
+                raise ScenarioError(f"--output: {str(output)!r} must end in .mps or .lp")
+            h = _parse_horizon(horizon)
+            if isinstance(h, int):
+                problem = problem.replace(horizon=h)
+            if problem.horizon is None:
+                raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
+            from importlib import import_module
+
+            from .engines import ENGINES
+            from .solvers.highs import HighsBackend
+
+            if engine not in ENGINES or not hasattr(import_module(ENGINES[engine].split(":")[0]), "build"):
+                raise ScenarioError(f"--engine: {engine!r} has no MILP model to export")
+            milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
+            HighsBackend().write(milp, str(output))
+            print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
+    except OpaqueplanError as exc:
+        _fail(exc)
+
+
+def main() -> None:
+    """Entry point of the ``opaqueplan`` script."""
+    try:
+        app()
+    except OpaqueplanError as exc:  # raised outside a command body
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(exc.exit_code)
+
+
+if __name__ == "__main__":
+    main()
