@@ -59,7 +59,9 @@ def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
                 res.reasons,
             )
         raise LimitError(f"engine {eng.name} stopped ({res.stats.raw_status or res.status}) without a plan")
-    plan = Plan.from_paths(problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats)
+    plan = Plan.from_paths(
+        problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats
+    )
     report = verify(problem, plan)
     if not report.ok:
         raise VerificationError(f"engine {eng.name} produced a plan the verifier rejects: {report.errors[0]}")

@@ -161,8 +161,9 @@ def verify(
         console.print(plan.summary(), markup=False)
     if report.ok:
         if not quiet:
-            console.print(f"verified: the plan is feasible, cost {report.cost:g}, every secret robot is hidden",
-                          markup=False)
+            console.print(
+                f"verified: the plan is feasible, cost {report.cost:g}, every secret robot is hidden", markup=False
+            )
         return
     for err in report.errors:
         print(f"rejected: {err}", file=sys.stderr)

@@ -25,8 +25,7 @@ PAPER_YAML = files("opaqueplan").joinpath("data/paper.yaml").read_text(encoding=
 def paper_problem(secret: tuple[str, ...] = ("r1",), hide: str = "final", horizon: int = 4) -> Problem:
     """The paper's Example 1 with the given secret robots, mode and horizon."""
     base = loads(PAPER_YAML, source="paper example")
-    return base.replace(secret=tuple(secret), hide=hide, horizon=horizon,
-                        name=f"paper-{'-'.join(secret) or 'none'}")
+    return base.replace(secret=tuple(secret), hide=hide, horizon=horizon, name=f"paper-{'-'.join(secret) or 'none'}")
 
 
 # name -> (description, secret robots) for `opaqueplan example NAME`

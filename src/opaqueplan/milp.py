@@ -120,7 +120,14 @@ class MILPBuilder:
         self._names.extend(names if names is not None else (f"x{i}" for i in idx))
         self._meta.append(
             np.stack(
-                [full(kind, int), full(robot, int), full(twin, int), full(substep, int), full(transition, int), full(cell, int)]
+                [
+                    full(kind, int),
+                    full(robot, int),
+                    full(twin, int),
+                    full(substep, int),
+                    full(transition, int),
+                    full(cell, int),
+                ]
             )
         )
         self.n_cols += count

@@ -62,8 +62,7 @@ class ObservationModel:
             xy = ws.xy(b)
             if xy is None:
                 raise ScenarioError(
-                    f"observation.labels: {kind!r} labels need cell coordinates, "
-                    "and this graph workspace has none"
+                    f"observation.labels: {kind!r} labels need cell coordinates, and this graph workspace has none"
                 )
             return f"e{(xy[0] if kind == 'column' else xy[1]) + 1}"
         if kind == "cell":

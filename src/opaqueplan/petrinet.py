@@ -99,9 +99,7 @@ class LabeledPetriNet:
         """|T| x |E| labeling incidence matrix: ``L[t, e] = 1`` iff λ(t) = e."""
         obs = np.flatnonzero(self.label_id >= 0)
         data = np.ones(len(obs), dtype=np.int64)
-        return sp.csr_matrix(
-            (data, (obs, self.label_id[obs])), shape=(self.n_transitions, len(self.alphabet))
-        )
+        return sp.csr_matrix((data, (obs, self.label_id[obs])), shape=(self.n_transitions, len(self.alphabet)))
 
     @cached_property
     def T_o(self) -> np.ndarray:  # noqa: N802

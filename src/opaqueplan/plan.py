@@ -158,8 +158,12 @@ class Plan:
             if r.secret:
                 d["secret"] = True
                 if r.twin is not None:
-                    d["twin"] = {"path": list(r.twin.path), "firings": list(r.twin.firings),
-                                 "start": r.twin.start, "final": r.twin.final}
+                    d["twin"] = {
+                        "path": list(r.twin.path),
+                        "firings": list(r.twin.firings),
+                        "start": r.twin.start,
+                        "final": r.twin.final,
+                    }
                 if r.intruder_estimate is not None:
                     d["intruder_estimate"] = list(r.intruder_estimate)
                 if r.untimed_estimate is not None:
@@ -199,7 +203,9 @@ class Plan:
             twin = None
             if isinstance(rd.get("twin"), dict) and "path" in rd["twin"]:
                 tp = _cells(rd["twin"]["path"], problem, f"{source}: robots.{name}.twin.path")
-                twin = TwinPlan(tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp, strict=False)))
+                twin = TwinPlan(
+                    tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp, strict=False))
+                )
             robots.append(
                 RobotPlan(
                     name=name,
@@ -216,8 +222,14 @@ class Plan:
         robots.sort(key=lambda r: order[r.name])
         cost = sum(problem.weights[net.transition_index[t]] for r in robots for t in r.firings)
         status = data.get("status", "feasible")
-        return cls(status if status in STATUSES else "feasible", float(cost), horizon,
-                   str(data.get("engine", "user")), tuple(robots), problem.hide)
+        return cls(
+            status if status in STATUSES else "feasible",
+            float(cost),
+            horizon,
+            str(data.get("engine", "user")),
+            tuple(robots),
+            problem.hide,
+        )
 
     @classmethod
     def load(cls, path: str | Path, problem: Problem) -> Plan:

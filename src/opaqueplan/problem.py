@@ -86,9 +86,7 @@ class Problem:
                 raise ScenarioError(f"task: unknown region {a.region!r}")
         for s in secret:
             if s not in names:
-                raise ScenarioError(
-                    f"security.secret: no robot named {s!r} (robots: {', '.join(names)})"
-                )
+                raise ScenarioError(f"security.secret: no robot named {s!r} (robots: {', '.join(names)})")
         if len(set(secret)) != len(secret):
             raise ScenarioError(f"security.secret: a robot is listed twice in {list(secret)!r}")
         if hide not in HIDE_MODES:

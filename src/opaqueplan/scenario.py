@@ -21,7 +21,7 @@ Examples
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, field_validator
@@ -31,11 +31,23 @@ from .observation import KINDS, ObservationModel
 from .problem import Problem
 from .workspace import Workspace
 
-CellRef = Union[str, list[int]]
+CellRef = str | list[int]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class AreaSpec(_Strict):
+    """Cells by area: ``rect`` [xmin, ymin, xmax, ymax] in metres (ROS maps), ``point`` [x, y]
+    in metres, or ``box`` [x0, y0, x1, y1] in cell coordinates (inclusive; obstacles skipped)."""
+
+    rect: list[float] | None = None
+    point: list[float] | None = None
+    box: list[int] | None = None
+
+
+RegionItem = str | list[int] | AreaSpec
 
 
 class GridSpec(_Strict):
@@ -53,6 +65,9 @@ class WorkspaceSpec(_Strict):
     grid: GridSpec | None = None
     graph: GraphSpec | None = None
     map: str | None = None
+    ros_map: str | None = None
+    cell_size: float | None = None
+    free_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
     obstacles: list[CellRef] = []
 
 
@@ -79,35 +94,52 @@ class ScenarioSpec(_Strict):
     name: str = "scenario"
     workspace: WorkspaceSpec
     observation: ObservationSpec = ObservationSpec()
-    robots: dict[str, CellRef] | ScenRobots
-    regions: dict[str, list[CellRef]] = {}
+    robots: dict[str, CellRef | AreaSpec] | ScenRobots
+    regions: dict[str, list[RegionItem]] = {}
     task: str = "true"
     security: SecuritySpec = SecuritySpec()
     horizon: StrictInt | Literal["auto"] = "auto"
     max_horizon: Annotated[StrictInt, Field(ge=1)] | None = None
     weights: dict[str, float] | None = None
 
-    @field_validator("robots")
+    @field_validator("robots", mode="before")
     @classmethod
     def _some_robots(cls, v: object) -> object:
         if isinstance(v, dict) and not v:
             raise ValueError("at least one robot is needed")
+        if isinstance(v, dict) and "from_scen" in v:
+            return ScenRobots.model_validate(v)
         return v
+
+    @field_validator("horizon", mode="before")
+    @classmethod
+    def _horizon(cls, v: object) -> object:
+        if v == "auto" or (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+            return v
+        raise ValueError("must be a positive integer or 'auto'")
 
 
 def _format_validation(exc: ValidationError, data: object) -> str:
     err = exc.errors()[0]
-    loc = [str(p) for p in err["loc"]]
-    # pydantic reports union branches as extra loc parts ("dict[str,...]", "ScenRobots"); drop them.
-    loc = [p for p in loc if not any(ch in p for ch in "[]") and p[:1].islower() or p.isdigit()]
+    # pydantic adds union branch names ("int", "literal['auto']") to the location; keep only
+    # the parts that really index into the user's data, so the message names their key.
+    loc: list[str] = []
+    node = data
+    for part in err["loc"]:
+        in_dict = isinstance(node, dict) and part in node
+        in_list = isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
+        if in_dict or in_list:
+            node = node[part]
+        elif err["type"] not in ("missing", "extra_forbidden") or part != err["loc"][-1]:
+            continue
+        loc.append(str(part))
     key = ".".join(loc) or "scenario"
     if err["type"] == "missing":
         return f"{key}: missing (required key)"
     if err["type"] == "extra_forbidden":
         return f"{key}: unknown key"
-    value = err.get("input")
     msg = err["msg"].removeprefix("Value error, ")
-    return f"{key}: {msg}, got {value!r}"
+    return f"{key}: {msg}, got {node!r}"
 
 
 def loads(text: str, base: Path | None = None, source: str = "scenario") -> Problem:
@@ -150,13 +182,19 @@ def load(path: str | Path) -> Problem:
 
 
 def _workspace(spec: WorkspaceSpec, base: Path) -> Workspace:
-    kinds = [k for k in ("grid", "graph", "map") if getattr(spec, k) is not None]
+    kinds = [k for k in ("grid", "graph", "map", "ros_map") if getattr(spec, k) is not None]
     if len(kinds) != 1:
         raise ScenarioError(
-            "workspace: give exactly one of grid, graph, map"
-            + (f" (got {', '.join(kinds)})" if kinds else "")
+            "workspace: give exactly one of grid, graph, map, ros_map" + (f" (got {', '.join(kinds)})" if kinds else "")
         )
-    if spec.map is not None:
+    if spec.ros_map is None and (spec.cell_size is not None or spec.free_fraction != 1.0):
+        what = "cell_size" if spec.cell_size is not None else "free_fraction"
+        raise ScenarioError(f"workspace.{what}: only a ros_map is coarsened into cells")
+    if spec.ros_map is not None:
+        from .rosmap import read_ros_map
+
+        ws = read_ros_map(base / spec.ros_map, spec.cell_size, spec.free_fraction)
+    elif spec.map is not None:
         from .maps import read_movingai_map
 
         ws = read_movingai_map(base / spec.map)
@@ -177,7 +215,9 @@ def _workspace(spec: WorkspaceSpec, base: Path) -> Workspace:
         if ws.rows is None:
             raise ScenarioError("workspace.obstacles: only grids and maps have obstacles")
         free = [[(x, y) in ws.coord_index and (x, y) not in blocked for x in range(ws.cols)] for y in range(ws.rows)]
+        meta = ws.metadata
         ws = Workspace.from_free_mask(free)
+        ws.metadata.update(meta)  # keep the map's geometry for metric regions and plots
     return ws
 
 
@@ -187,14 +227,12 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
     if isinstance(labels, dict):
         if len(labels) != 1:
             raise ScenarioError(f"observation.labels: give one model, got {sorted(labels)!r}")
-        (kind, value), = labels.items()
+        ((kind, value),) = labels.items()
         extra[kind] = value
     else:
         kind = labels
     if kind not in KINDS:
-        raise ScenarioError(
-            f"observation.labels: unknown label model {kind!r} (use one of {', '.join(KINDS)})"
-        )
+        raise ScenarioError(f"observation.labels: unknown label model {kind!r} (use one of {', '.join(KINDS)})")
     unobs = frozenset(ws.resolve(c, key="observation.unobservable") for c in spec.unobservable)
     key = f"observation.{kind}"
     if kind in ("zones", "per_cell", "per_transition") and not isinstance(extra.get(kind), dict):
@@ -220,13 +258,39 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
     return ObservationModel(kind, unobs, zones, per_cell, per_transition)
 
 
-def _robots(spec: dict[str, CellRef] | ScenRobots, base: Path) -> dict[str, object]:
+def _robots(spec: dict[str, CellRef | AreaSpec] | ScenRobots, base: Path, ws: Workspace) -> dict[str, object]:
     if isinstance(spec, ScenRobots):
         from .maps import read_movingai_scen
 
-        starts = read_movingai_scen(base / spec.from_scen, spec.count)
+        size = (ws.cols, ws.rows) if ws.rows is not None and ws.cols is not None else None
+        starts = read_movingai_scen(base / spec.from_scen, spec.count, size=size)
         return {f"{spec.prefix}{i + 1}": list(xy) for i, xy in enumerate(starts)}
+    for r, c in spec.items():
+        if isinstance(c, AreaSpec) and (c.rect is not None or c.box is not None):
+            raise ScenarioError(f"robots.{r}: a start is one cell: 's5', [x, y] or {{point: [x, y]}} in metres")
     return dict(spec)
+
+
+def _area_cells(ws: Workspace, item: object, key: str) -> list[object]:
+    """A region item or robot start as cell references; areas become the cells they cover."""
+    if not isinstance(item, AreaSpec):
+        return [item]
+    given = [k for k in ("rect", "point", "box") if getattr(item, k) is not None]
+    if len(given) != 1:
+        raise ScenarioError(f"{key}: give exactly one of rect, point, box, got {given or 'none'}")
+    from .rosmap import point_cell, rect_cells
+
+    if item.rect is not None:
+        return [list(xy) for xy in rect_cells(ws, item.rect, f"{key}.rect")]
+    if item.point is not None:
+        return [list(point_cell(ws, item.point, f"{key}.point"))]
+    box = item.box or []
+    if len(box) != 4 or box[0] > box[2] or box[1] > box[3]:
+        raise ScenarioError(f"{key}.box: must be [x0, y0, x1, y1] with x0 <= x1 and y0 <= y1, got {box!r}")
+    cells = [[x, y] for y in range(box[1], box[3] + 1) for x in range(box[0], box[2] + 1) if (x, y) in ws.coord_index]
+    if not cells:
+        raise ScenarioError(f"{key}.box: {box!r} contains no free cell")
+    return cells
 
 
 def build(spec: ScenarioSpec, base: Path) -> Problem:
@@ -235,8 +299,11 @@ def build(spec: ScenarioSpec, base: Path) -> Problem:
     obs = _observation(spec.observation, ws)
     return Problem.create(
         ws,
-        robots=_robots(spec.robots, base),
-        regions=spec.regions,
+        robots={r: _area_cells(ws, c, f"robots.{r}")[0] for r, c in _robots(spec.robots, base, ws).items()},
+        regions={
+            rn: [c for i, item in enumerate(items) for c in _area_cells(ws, item, f"regions.{rn}[{i}]")]
+            for rn, items in spec.regions.items()
+        },
         task=spec.task,
         observation=obs,
         secret=spec.security.secret,

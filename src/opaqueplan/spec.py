@@ -217,9 +217,7 @@ class _Parser:
     def _region(self, name: str, tok: _Tok) -> str:
         if self.regions is not None and name not in self.regions:
             known = ", ".join(sorted(self.regions)) or "none"
-            raise SpecError(
-                f"task: unknown region {name!r} at position {tok.pos + 1} (regions: {known})"
-            )
+            raise SpecError(f"task: unknown region {name!r} at position {tok.pos + 1} (regions: {known})")
         return name
 
     def _paper_region(self, suffix: str, tok: _Tok) -> str:

@@ -154,9 +154,7 @@ class Workspace:
             if self.rows is not None and self.cols is not None:
                 if 0 <= xy[0] < self.cols and 0 <= xy[1] < self.rows:
                     raise ScenarioError(f"{key}: cell [{xy[0]}, {xy[1]}] is an obstacle")
-                raise ScenarioError(
-                    f"{key}: cell [{xy[0]}, {xy[1]}] is off the {self.cols}x{self.rows} map"
-                )
+                raise ScenarioError(f"{key}: cell [{xy[0]}, {xy[1]}] is off the {self.cols}x{self.rows} map")
             raise ScenarioError(f"{key}: unknown cell [{xy[0]}, {xy[1]}]")
         raise ScenarioError(f"{key}: {ref!r} is not a cell (write 's5' or [x, y])")
 

@@ -72,16 +72,42 @@ def build(problem: Problem) -> MILP:
             tag = f"{problem.robots[j]}{'_twin' if twin else ''}"
             for i in range(1, h + 1):
                 common = dict(robot=j, twin=twin, integer=True)
-                Mu = b.add_cols(n, kind=MARK, substep=2 * i - 1, cell=np.arange(n),
-                                names=[f"Mu_{tag}_{i}_{p}" for p in net.places], **common)
-                su = b.add_cols(m, kind=FIRE, substep=2 * i - 1, transition=np.arange(m), upper=ub_u,
-                                cost=0.0 if twin else problem.weights,
-                                names=[f"su_{tag}_{i}_{t}" for t in net.transitions], **common)
-                Mo = b.add_cols(n, kind=MARK, substep=2 * i, cell=np.arange(n),
-                                names=[f"Mo_{tag}_{i}_{p}" for p in net.places], **common)
-                so = b.add_cols(m, kind=FIRE, substep=2 * i, transition=np.arange(m), upper=ub_o,
-                                cost=0.0 if twin else problem.weights,
-                                names=[f"so_{tag}_{i}_{t}" for t in net.transitions], **common)
+                Mu = b.add_cols(
+                    n,
+                    kind=MARK,
+                    substep=2 * i - 1,
+                    cell=np.arange(n),
+                    names=[f"Mu_{tag}_{i}_{p}" for p in net.places],
+                    **common,
+                )
+                su = b.add_cols(
+                    m,
+                    kind=FIRE,
+                    substep=2 * i - 1,
+                    transition=np.arange(m),
+                    upper=ub_u,
+                    cost=0.0 if twin else problem.weights,
+                    names=[f"su_{tag}_{i}_{t}" for t in net.transitions],
+                    **common,
+                )
+                Mo = b.add_cols(
+                    n,
+                    kind=MARK,
+                    substep=2 * i,
+                    cell=np.arange(n),
+                    names=[f"Mo_{tag}_{i}_{p}" for p in net.places],
+                    **common,
+                )
+                so = b.add_cols(
+                    m,
+                    kind=FIRE,
+                    substep=2 * i,
+                    transition=np.arange(m),
+                    upper=ub_o,
+                    cost=0.0 if twin else problem.weights,
+                    names=[f"so_{tag}_{i}_{t}" for t in net.transitions],
+                    **common,
+                )
                 steps.append((Mu, su, Mo, so))
             per.append(steps)
         cols.append(per)
@@ -89,8 +115,16 @@ def build(problem: Problem) -> MILP:
     zbar = b.add_cols(k, upper=1, kind=AUX, names=[f"zbar_{r}" for r in problem.robots])
     if initial_mode:
         for j in range(k):
-            twin_start[j] = b.add_cols(n, kind=MARK, substep=0, cell=np.arange(n), robot=j, twin=True,
-                                       upper=1, names=[f"M0_{problem.robots[j]}_twin_{p}" for p in net.places])
+            twin_start[j] = b.add_cols(
+                n,
+                kind=MARK,
+                substep=0,
+                cell=np.arange(n),
+                robot=j,
+                twin=True,
+                upper=1,
+                names=[f"M0_{problem.robots[j]}_twin_{p}" for p in net.places],
+            )
 
     for j in range(k):
         M0 = np.zeros(n)
@@ -191,9 +225,17 @@ class PaperILP:
             SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose),
         )
         stats = SolveStats(
-            engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
-            solve_time=res.time, gap=res.gap, bound=res.bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
-            n_nonzeros=milp.n_nonzeros, nodes=res.nodes,
+            engine=self.name,
+            solver=backend.name,
+            raw_status=res.raw_status,
+            build_time=build_time,
+            solve_time=res.time,
+            gap=res.gap,
+            bound=res.bound,
+            n_vars=milp.n_cols,
+            n_rows=milp.n_rows,
+            n_nonzeros=milp.n_nonzeros,
+            nodes=res.nodes,
         )
         if res.x is None:
             return EngineResult(res.status, problem.horizon, None, {}, None, stats)
