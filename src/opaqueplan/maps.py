@@ -52,18 +52,33 @@ def read_movingai_map(path: str | Path, key: str = "workspace.map") -> Workspace
     return ws
 
 
-def read_movingai_scen(path: str | Path, count: int, key: str = "robots.from_scen") -> list[tuple[int, int]]:
-    """The first ``count`` start cells ``(x, y)`` of a MovingAI ``.scen`` file."""
+def read_movingai_scen(
+    path: str | Path,
+    count: int,
+    key: str = "robots.from_scen",
+    size: tuple[int, int] | None = None,
+) -> list[tuple[int, int]]:
+    """The first ``count`` distinct start cells ``(x, y)`` of a MovingAI ``.scen`` file.
+
+    ``size`` ``(width, height)`` is the map's; a scenario written for a map
+    of another size is refused rather than silently misplaced.
+    """
     path = Path(path)
     starts: list[tuple[int, int]] = []
-    for line in _read_text(path, key).splitlines()[1:]:
+    for line in _read_text(path, key).splitlines():
         parts = line.split("\t") if "\t" in line else line.split()
-        if len(parts) < 8:
+        if len(parts) < 8 or parts[0] == "version":
             continue
         try:
             xy = (int(parts[4]), int(parts[5]))
+            dims = (int(parts[2]), int(parts[3]))
         except ValueError:
             raise ScenarioError(f"{key}: {str(path)!r} has a bad line: {line.strip()!r}") from None
+        if size is not None and dims != size:
+            raise ScenarioError(
+                f"{key}: {str(path)!r} is for a {dims[0]}x{dims[1]} map ({parts[1]}), "
+                f"the workspace is {size[0]}x{size[1]}"
+            )
         if xy not in starts:
             starts.append(xy)
         if len(starts) == count:

@@ -1,0 +1,353 @@
+"""ROS ``map_server`` maps: a YAML file and its image, coarsened to grid cells.
+
+The YAML (read with ``yaml.safe_load`` only) gives ``image`` (relative to the
+YAML's folder), ``resolution`` (metres per pixel), ``origin`` ``[x, y, yaw]``
+(the pose of the lower-left pixel; yaw is ignored, as most ROS consumers
+do), ``negate``, ``occupied_thresh``, ``free_thresh`` and an optional ``mode``
+(``trinary``, ``scale`` or ``raw``). Other keys are ignored, as map_server
+ignores them.
+
+A pixel of shade ``v`` (0..maxval) has occupancy ``p = 1 - v/maxval``
+(``v/maxval`` with ``negate``). In ``trinary`` and ``scale`` mode it is
+occupied when ``p > occupied_thresh``, free when ``p < free_thresh`` and
+unknown otherwise. In ``raw`` mode ``v`` is the occupancy in percent
+(``v > 100``: unknown). Unknown pixels are never free.
+
+One quirk of real maps is handled: map_saver writes unknown space as the
+shade 205 (p = 0.196) but many YAML files (nav2's ``depot`` among them)
+say ``free_thresh: 0.25``, which would turn unexplored space into free
+floor. In ``trinary`` mode the exact shade 205 of an 8-bit image is
+therefore unknown, whatever the thresholds (the saver's fixed values, as
+navigation2 itself now writes them).
+
+The image is cut into square cells of ``cell_size`` metres (a whole number
+of pixels, rounded) aligned with the map origin, so cell boundaries lie at
+``origin + i * cell_size``. A cell is free when at least ``free_fraction``
+of its pixels are free (1.0: all of them). Cells are then named and
+numbered like any grid: ``s1`` is the top-left cell.
+
+Examples
+--------
+>>> import numpy as np
+>>> free = coarsen(np.array([[1, 1, 0, 0], [1, 1, 0, 1]], dtype=bool), 2, 1.0)
+>>> free.tolist()
+[[True, False]]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .errors import ScenarioError
+from .workspace import Workspace
+
+MODES = ("trinary", "scale", "raw")
+MAP_SAVER_UNKNOWN = 205  # the shade map_saver writes for unknown space in trinary mode
+
+
+@dataclass(frozen=True)
+class MapGeometry:
+    """How grid cells sit in the map's metric frame (x right, y up, metres).
+
+    ``rows``/``cols`` is the coarse grid; grid row 0 is the top of the map.
+    """
+
+    origin: tuple[float, float]
+    cell_size: float
+    rows: int
+    cols: int
+
+    def cell_bounds(self, x: int, y: int) -> tuple[float, float, float, float]:
+        """``(xmin, ymin, xmax, ymax)`` in metres of grid cell (column x, row y)."""
+        ox, oy = self.origin
+        cs = self.cell_size
+        return (ox + x * cs, oy + (self.rows - 1 - y) * cs, ox + (x + 1) * cs, oy + (self.rows - y) * cs)
+
+    def cell_center(self, x: int, y: int) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.cell_bounds(x, y)
+        return ((x0 + x1) / 2, (y0 + y1) / 2)
+
+    def cell_at(self, px: float, py: float) -> tuple[int, int] | None:
+        """Grid ``(x, y)`` of the cell containing the metric point, or None off the grid."""
+        ox, oy = self.origin
+        x = math.floor((px - ox) / self.cell_size)
+        y = self.rows - 1 - math.floor((py - oy) / self.cell_size)
+        if 0 <= x < self.cols and 0 <= y < self.rows:
+            return (x, y)
+        return None
+
+
+# -- images -------------------------------------------------------------------------------
+
+
+def _pgm_tokens(data: bytes, count: int, key: str, name: str) -> tuple[list[bytes], int]:
+    """The first ``count`` header tokens of a PNM file, skipping ``#`` comments, and where data starts."""
+    tokens: list[bytes] = []
+    i = 0
+    n = len(data)
+    while len(tokens) < count:
+        while i < n and data[i : i + 1].isspace():
+            i += 1
+        if i < n and data[i : i + 1] == b"#":
+            while i < n and data[i : i + 1] not in (b"\n", b"\r"):
+                i += 1
+            continue
+        if i >= n:
+            raise ScenarioError(f"{key}: {name!r} is a truncated PGM image (header ends early)")
+        j = i
+        while j < n and not data[j : j + 1].isspace() and data[j : j + 1] != b"#":
+            j += 1
+        tokens.append(data[i:j])
+        i = j
+    return tokens, i
+
+
+def read_pgm(path: str | Path, key: str = "workspace.ros_map") -> tuple[np.ndarray, int]:
+    """Pixels (rows top-down) and maxval of a binary (P5) or ASCII (P2) PGM image.
+
+    maxval may exceed 255 (16-bit samples, big-endian as the format says).
+    """
+    path = Path(path)
+    name = str(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{key}: image not found: {name!r}") from None
+    except OSError as exc:
+        raise ScenarioError(f"{key}: cannot read image {name!r}: {exc.strerror}") from None
+    magic = data[:2]
+    if magic not in (b"P5", b"P2"):
+        raise ScenarioError(f"{key}: {name!r} is not a PGM image (starts with {data[:2]!r}, expected P5 or P2)")
+    (_, w, h, mv), pos = _pgm_tokens(data, 4, key, name)
+    try:
+        width, height, maxval = int(w), int(h), int(mv)
+    except ValueError:
+        raise ScenarioError(f"{key}: {name!r} has a bad PGM header ({w!r} {h!r} {mv!r})") from None
+    if width < 1 or height < 1 or not 1 <= maxval <= 65535:
+        raise ScenarioError(f"{key}: {name!r} has a bad PGM header (size {width}x{height}, maxval {maxval})")
+    count = width * height
+    if magic == b"P5":
+        body = data[pos + 1 :]  # exactly one whitespace character ends the header
+        dtype = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
+        if len(body) < count * dtype.itemsize:
+            raise ScenarioError(
+                f"{key}: {name!r} is a truncated PGM image ({len(body) // dtype.itemsize} of {count} pixels)"
+            )
+        pixels = np.frombuffer(body, dtype=dtype, count=count).astype(np.int64)
+    else:
+        words = data[pos:].split()
+        if len(words) < count:
+            raise ScenarioError(f"{key}: {name!r} is a truncated PGM image ({len(words)} of {count} pixels)")
+        try:
+            pixels = np.array([int(v) for v in words[:count]], dtype=np.int64)
+        except ValueError:
+            raise ScenarioError(f"{key}: {name!r} has a non-numeric pixel value") from None
+    if pixels.size and int(pixels.max()) > maxval:
+        raise ScenarioError(f"{key}: {name!r} has a pixel value {int(pixels.max())} above maxval {maxval}")
+    return pixels.reshape(height, width), maxval
+
+
+def _read_other_image(path: Path, key: str) -> tuple[np.ndarray, int, np.ndarray | None]:
+    """PNG, BMP, ... through pillow: grey shades (RGB averaged, as map_server does) and alpha."""
+    try:
+        from PIL import Image
+    except ImportError:
+        raise ScenarioError(
+            f"{key}: reading {str(path)!r} needs pillow (pip install 'opaqueplan[plot]'), or convert it to PGM"
+        ) from None
+    try:
+        with Image.open(path) as img:
+            img.load()
+            alpha = np.asarray(img.getchannel("A"), dtype=np.int64) if "A" in img.getbands() else None
+            if img.mode in ("I;16", "I;16B", "I"):
+                arr = np.asarray(img, dtype=np.int64)
+                return arr, int(arr.max()) if arr.size and arr.max() > 255 else 255, alpha
+            rgb = np.asarray(img.convert("RGB"), dtype=np.int64)
+    except FileNotFoundError:
+        raise ScenarioError(f"{key}: image not found: {str(path)!r}") from None
+    except OSError as exc:
+        raise ScenarioError(f"{key}: cannot read image {str(path)!r}: {exc}") from None
+    return rgb.mean(axis=2).round().astype(np.int64), 255, alpha
+
+
+# -- YAML ---------------------------------------------------------------------------------
+
+
+def _number(meta: dict, name: str, key: str, default: float | None = None) -> float:
+    value = meta.get(name, default)
+    if value is None:
+        raise ScenarioError(f"{key}: the map YAML has no {name!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{key}: {name} must be a number, got {value!r}")
+    return float(value)
+
+
+def read_ros_yaml(path: str | Path, key: str = "workspace.ros_map") -> dict[str, Any]:
+    """The map_server YAML with defaults filled in and values checked."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{key}: file not found: {str(path)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{key}: cannot read {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        meta = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{key}: {str(path)!r} is not valid plain YAML: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(meta, dict):
+        raise ScenarioError(f"{key}: {str(path)!r} is not a map_server YAML (expected a mapping)")
+    image = meta.get("image")
+    if not isinstance(image, str) or not image:
+        raise ScenarioError(f"{key}: the map YAML has no 'image' (got {image!r})")
+    resolution = _number(meta, "resolution", key)
+    if resolution <= 0:
+        raise ScenarioError(f"{key}: resolution must be positive, got {meta['resolution']!r}")
+    origin = meta.get("origin", [0.0, 0.0, 0.0])
+    if (
+        not isinstance(origin, list)
+        or len(origin) not in (2, 3)
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)
+    ):
+        raise ScenarioError(f"{key}: origin must be [x, y, yaw], got {origin!r}")
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1, True, False):
+        raise ScenarioError(f"{key}: negate must be 0 or 1, got {negate!r}")
+    mode = meta.get("mode", "trinary")
+    if mode not in MODES:
+        raise ScenarioError(f"{key}: mode must be one of {', '.join(MODES)}, got {mode!r}")
+    occ = _number(meta, "occupied_thresh", key, 0.65)
+    free = _number(meta, "free_thresh", key, 0.25)
+    if not 0 <= free <= occ <= 1:
+        raise ScenarioError(f"{key}: need 0 <= free_thresh <= occupied_thresh <= 1, got {free!r} and {occ!r}")
+    return {
+        "image": path.parent / image,
+        "resolution": resolution,
+        "origin": (float(origin[0]), float(origin[1])),
+        "negate": bool(negate),
+        "mode": mode,
+        "occupied_thresh": occ,
+        "free_thresh": free,
+    }
+
+
+def free_pixels(pixels: np.ndarray, maxval: int, meta: dict[str, Any], alpha: np.ndarray | None = None) -> np.ndarray:
+    """Boolean mask of the free pixels, by map_server's rules (see the module docstring)."""
+    if meta["mode"] == "raw":
+        return (pixels <= 100) & (pixels / 100.0 < meta["free_thresh"])
+    shade = pixels / float(maxval)
+    p = shade if meta["negate"] else 1.0 - shade
+    free = p < meta["free_thresh"]
+    if meta["mode"] == "trinary" and maxval == 255 and not meta["negate"]:
+        free &= pixels != MAP_SAVER_UNKNOWN
+    if alpha is not None:
+        free &= alpha > 0  # a transparent pixel is unknown
+    return free
+
+
+def coarsen(free: np.ndarray, k: int, fraction: float) -> np.ndarray:
+    """Cells of ``k`` x ``k`` pixels: free when at least ``fraction`` of their pixels are.
+
+    The pixel grid is padded (with non-free pixels) at the top and the right,
+    so the cells line up with the lower-left corner of the image: the origin.
+    """
+    h, w = free.shape
+    rows, cols = -(-h // k), -(-w // k)
+    padded = np.zeros((rows * k, cols * k), dtype=np.int64)
+    padded[rows * k - h :, :w] = free
+    counts = padded.reshape(rows, k, cols, k).sum(axis=(1, 3))
+    # A small tolerance so fraction=1.0 means "all", never "all but rounding".
+    return counts >= fraction * k * k - 1e-9
+
+
+def read_ros_map(
+    path: str | Path,
+    cell_size: float | None = None,
+    free_fraction: float = 1.0,
+    key: str = "workspace.ros_map",
+) -> Workspace:
+    """A grid workspace from a map_server YAML and its image, in cells of ``cell_size`` metres.
+
+    ``cell_size`` None keeps one cell per pixel. The workspace's metadata
+    holds the :class:`MapGeometry` (key ``"geometry"``) and the pixel mask
+    (key ``"pixels"``) for plotting and metric regions.
+    """
+    meta = read_ros_yaml(path, key)
+    image: Path = meta["image"]
+    if not image.exists():
+        raise ScenarioError(f"{key}: image not found: {str(image)!r} (named by 'image' in {str(path)!r})")
+    alpha = None
+    if image.suffix.lower() in (".pgm", ".pnm") or image.read_bytes()[:2] in (b"P5", b"P2"):
+        pixels, maxval = read_pgm(image, key)
+    else:
+        pixels, maxval, alpha = _read_other_image(image, key)
+    res = meta["resolution"]
+    if cell_size is None:
+        k = 1
+    else:
+        if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float)) or not cell_size > 0:
+            raise ScenarioError(f"workspace.cell_size: must be a positive number of metres, got {cell_size!r}")
+        k = round(cell_size / res)
+        if k < 1:
+            raise ScenarioError(
+                f"workspace.cell_size: {cell_size!r} m is smaller than one pixel ({res:g} m) of {str(path)!r}"
+            )
+    if not 0 < free_fraction <= 1:
+        raise ScenarioError(f"workspace.free_fraction: must be in (0, 1], got {free_fraction!r}")
+    pix_free = free_pixels(pixels, maxval, meta, alpha)
+    cells = coarsen(pix_free, k, free_fraction)
+    ws = Workspace.from_free_mask(cells.tolist())
+    geometry = MapGeometry(meta["origin"], k * res, cells.shape[0], cells.shape[1])
+    ws.metadata.update(
+        source=str(path), geometry=geometry, pixels=pix_free, resolution=res, pixels_per_cell=k,
+    )
+    return ws
+
+
+def rect_cells(ws: Workspace, rect: Any, key: str) -> list[tuple[int, int]]:
+    """Free cells ``(x, y)`` whose centre lies in the metric rectangle ``[xmin, ymin, xmax, ymax]``."""
+    geometry = ws.metadata.get("geometry")
+    if not isinstance(geometry, MapGeometry):
+        raise ScenarioError(f"{key}: a metric 'rect' needs a workspace with metric coordinates (ros_map)")
+    if (
+        not isinstance(rect, list)
+        or len(rect) != 4
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rect)
+    ):
+        raise ScenarioError(f"{key}: rect must be [xmin, ymin, xmax, ymax] in metres, got {rect!r}")
+    x0, y0, x1, y1 = rect
+    if x0 > x1 or y0 > y1:
+        raise ScenarioError(f"{key}: rect must have xmin <= xmax and ymin <= ymax, got {rect!r}")
+    out = []
+    for xy in ws.coords or ():
+        cx, cy = geometry.cell_center(*xy)
+        if x0 <= cx <= x1 and y0 <= cy <= y1:
+            out.append(xy)
+    if not out:
+        raise ScenarioError(f"{key}: rect {rect!r} contains no free cell centre")
+    return out
+
+
+def point_cell(ws: Workspace, point: Any, key: str) -> tuple[int, int]:
+    """The cell ``(x, y)`` containing the metric point ``[x, y]``."""
+    geometry = ws.metadata.get("geometry")
+    if not isinstance(geometry, MapGeometry):
+        raise ScenarioError(f"{key}: a metric 'point' needs a workspace with metric coordinates (ros_map)")
+    if (
+        not isinstance(point, list)
+        or len(point) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)
+    ):
+        raise ScenarioError(f"{key}: point must be [x, y] in metres, got {point!r}")
+    xy = geometry.cell_at(float(point[0]), float(point[1]))
+    if xy is None:
+        raise ScenarioError(f"{key}: point {point!r} is off the map")
+    if xy not in ws.coord_index:
+        raise ScenarioError(f"{key}: point {point!r} lies in cell [{xy[0]}, {xy[1]}], which is not free")
+    return xy
