@@ -10,6 +10,7 @@ from .base import Engine, EngineResult, SolveOptions
 # name -> "module:class", imported on demand so the CLI starts fast.
 ENGINES: dict[str, str] = {
     "paper-ilp": "opaqueplan.engines.paper_ilp:PaperILP",
+    "ilp": "opaqueplan.engines.ilp:CompactILP",
 }
 
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -22,7 +23,10 @@ class SolverOptions:
     mip_gap: float | None = None
     seed: int = 0
     verbose: bool = False
-    mip_start: np.ndarray | None = None
+    mip_start: np.ndarray | None = field(default=None, compare=False)
+    # Called with {"incumbent", "bound", "gap", "time", "nodes"} when the solver's
+    # incumbent or bound changes (backends that cannot report simply never call it).
+    progress: Callable[[dict], None] | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True, eq=False)

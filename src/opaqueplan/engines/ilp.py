@@ -1,0 +1,774 @@
+"""Engine ``ilp``: a compact, tight flow formulation of the planning problem.
+
+The paper's ILP (10) carries a marking and an m-dimensional firing vector
+per robot, twin and sub-step, plus a big-M final difference. Here every
+trajectory is a unit of flow on a *time-expanded network* instead: layer
+``s = 0..2h`` holds the cells a trajectory can be in at sub-step s, and an
+arc ``(s-1, a) -> (s, b)`` is a wait (``a == b``) or a move of the right
+parity (unobservable on odd sub-steps, observable on even ones).
+
+* Only useful nodes are kept: reachable forward from the starts and able to
+  reach an admissible final cell; forbidden cells (top-level ``!visit(R)``)
+  are removed from the real robots' network, never from the twins'.
+* Non-secret robots are identical and interact only through the task, so
+  they share one integer flow with supply at their starts; the solution is
+  split back into one path per robot (a flow decomposition on a DAG).
+* A secret robot and its twin are either two binary flows synchronised per
+  label at every even sub-step (``split``), or one binary flow over the
+  observation-equivalent pairs (robot cell, twin cell) (``pair``), whichever
+  has fewer arcs. Pairs are computed once by a forward/backward sweep with
+  sparse matrices, and their projections prune the split model as well.
+* Final cells are kept apart without big-M: ``x_final(c) + x'_final(c) <= 1``
+  (``hide: final``), or ``x_final(c) = x'_final(c)`` with the twin starting
+  anywhere but the robot's start (``hide: initial``). In the pair model the
+  diagonal (or off-diagonal) final pairs simply do not exist.
+* The task: top-level clauses that are disjunctions of atoms become covering
+  rows, ``!final(R)`` removes final nodes; anything else is encoded with
+  atom indicator variables and a Tseitin encoding of the formula.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> model = formulate(paper_problem(secret=("r1",)))
+>>> model.milp.n_cols < 2052, model.twin_models
+(True, {0: 'pair'})
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import EngineError
+from ..milp import AUX, FIRE, MILP, WAIT, MILPBuilder
+from ..plan import SolveStats
+from ..problem import Problem
+from ..solvers import SolverOptions, get_backend
+from ..spec import And as AndF
+from ..spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
+from .base import EngineResult, SolveOptions
+
+MERGED = -1  # ColumnMap.robot of the merged flow of the non-secret robots
+
+
+# -- the time-expanded network -------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Moves:
+    """Per-parity move tables of the net (plus waits), as arrays and sparse matrices."""
+
+    n: int
+    src: np.ndarray
+    dst: np.ndarray
+    label: np.ndarray
+    unobs: sp.csr_matrix  # n x n, 1 where an unobservable move a -> b exists
+    by_label: list[sp.csr_matrix]  # per label e, n x n adjacency of the moves labelled e
+    odd: sp.csr_matrix  # I + unobs
+    even: sp.csr_matrix  # I + every observable move
+
+    @classmethod
+    def of(cls, problem: Problem) -> _Moves:
+        net = problem.net
+        n = net.n_places
+
+        def adj(mask: np.ndarray) -> sp.csr_matrix:
+            return sp.csr_matrix((np.ones(int(mask.sum())), (net.src[mask], net.dst[mask])), shape=(n, n))
+
+        eye = sp.identity(n, format="csr")
+        unobs = adj(net.label_id < 0)
+        return cls(
+            n=n,
+            src=net.src,
+            dst=net.dst,
+            label=net.label_id,
+            unobs=unobs,
+            by_label=[adj(net.label_id == e) for e in range(len(net.alphabet))],
+            odd=(eye + unobs).tocsr(),
+            even=(eye + adj(net.label_id >= 0)).tocsr(),
+        )
+
+    def parity(self, s: int) -> np.ndarray:
+        """Transitions allowed at sub-step s: unobservable if odd, observable if even."""
+        return np.flatnonzero((self.label < 0) if s % 2 == 1 else (self.label >= 0))
+
+    def step_matrix(self, s: int) -> sp.csr_matrix:
+        """``I + A_s``: where a single trajectory can go in sub-step s, waits included."""
+        return self.odd if s % 2 == 1 else self.even
+
+
+def _sweep(moves: _Moves, start: np.ndarray, allowed: np.ndarray, final_ok: np.ndarray, h2: int) -> list[np.ndarray]:
+    """Boolean node masks per layer: forward-reachable and able to reach an admissible final cell."""
+    fwd = [start.astype(bool)]
+    for s in range(1, h2 + 1):
+        nxt = (moves.step_matrix(s).T @ fwd[-1].astype(float)) > 0
+        fwd.append(nxt & allowed)
+    keep = [None] * (h2 + 1)
+    keep[h2] = fwd[h2] & final_ok
+    for s in range(h2, 0, -1):
+        keep[s - 1] = fwd[s - 1] & ((moves.step_matrix(s) @ keep[s].astype(float)) > 0)
+    return keep  # type: ignore[return-value]
+
+
+def _bool(m: sp.spmatrix) -> sp.csr_matrix:
+    m = sp.csr_matrix(m)
+    m.data = np.ones_like(m.data)
+    m.eliminate_zeros()
+    return m
+
+
+def _pair_image(P: sp.csr_matrix, mats: list[sp.csr_matrix]) -> sp.csr_matrix:
+    """``sum_e M_e^T P M_e``: pairs reached when both members move with the same label e."""
+    out = sp.csr_matrix(P.shape)
+    for M in mats:
+        out = out + M.T @ P @ M
+    return out.tocsr()
+
+
+def _pair_sweep(
+    moves: _Moves, P0: sp.csr_matrix, allowed: np.ndarray, final_ok: np.ndarray, same_final: bool, h2: int
+) -> tuple[list[sp.csr_matrix], list[float]]:
+    """Useful (robot cell, twin cell) pairs per layer, and the number of pair arcs per layer.
+
+    Odd sub-steps move robot and twin independently (nothing is observed);
+    even ones move both with the same label, or neither.
+    """
+    row_ok = sp.diags(allowed.astype(float))
+    fwd = [_bool(P0)]
+    for s in range(1, h2 + 1):
+        P = fwd[-1]
+        if s % 2 == 1:
+            U = moves.step_matrix(s)
+            nxt = U.T @ P @ U
+        else:
+            nxt = P + _pair_image(P, moves.by_label)
+        fwd.append(_bool(row_ok @ nxt))
+    keep: list[sp.csr_matrix] = [sp.csr_matrix((moves.n, moves.n))] * (h2 + 1)
+    last = _bool(sp.diags(final_ok.astype(float)) @ fwd[h2])
+    diagonal = last.multiply(sp.identity(moves.n, format="csr"))
+    keep[h2] = _bool(diagonal if same_final else last - diagonal)
+    arcs = [0.0] * (h2 + 1)
+    for s in range(h2, 0, -1):
+        Q = keep[s]
+        if s % 2 == 1:
+            U = moves.step_matrix(s)
+            back = U @ Q @ U.T
+        else:
+            back = Q + _pair_image(Q, [M.T.tocsr() for M in moves.by_label])
+        counted = fwd[s - 1].multiply(back)  # entries count the successor pairs
+        arcs[s] = float(counted.sum())
+        keep[s - 1] = _bool(counted)
+    return keep, arcs
+
+
+def _layer_arcs(moves: _Moves, s: int, before: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Arcs of one flow into layer s: (source cell, destination cell, transition or -1)."""
+    ts = moves.parity(s)
+    ts = ts[before[moves.src[ts]] & after[moves.dst[ts]]]
+    waits = np.flatnonzero(before & after)
+    return (
+        np.concatenate([waits, moves.src[ts]]),
+        np.concatenate([waits, moves.dst[ts]]),
+        np.concatenate([np.full(len(waits), -1), ts]),
+    )
+
+
+# -- the model -------------------------------------------------------------------
+@dataclass
+class _Flow:
+    """One flow's columns: ``robot`` (index or MERGED), ``twin``, and per column its arc."""
+
+    key: tuple
+    robot: int
+    twin: bool
+    real: bool  # its arcs carry real robots (costed, counted by the task)
+    cols: list[np.ndarray] = field(default_factory=list)
+    substep: list[np.ndarray] = field(default_factory=list)
+    src: list[np.ndarray] = field(default_factory=list)
+    dst: list[np.ndarray] = field(default_factory=list)
+    trans: list[np.ndarray] = field(default_factory=list)
+    # pair flows only: the twin's side of each arc
+    tsrc: list[np.ndarray] = field(default_factory=list)
+    tdst: list[np.ndarray] = field(default_factory=list)
+    ttrans: list[np.ndarray] = field(default_factory=list)
+
+    def cat(self, name: str) -> np.ndarray:
+        parts = getattr(self, name)
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class ILPModel:
+    """The MILP plus what decoding and warm starts need beyond the column map.
+
+    ``twin_cell`` / ``twin_transition`` give, for the columns of a pair flow,
+    the twin's destination cell and transition (-1 elsewhere): a pair arc
+    moves a robot and its twin at once, which one ColumnMap row cannot say.
+    """
+
+    milp: MILP
+    twin_cell: np.ndarray
+    twin_transition: np.ndarray
+    twin_models: dict[int, str]
+    merged: tuple[int, ...]
+    arc_index: dict[tuple, int]
+    indicators: list[tuple[int, Formula]]
+    infeasible_reason: str | None = None
+
+
+def _final_cells(problem: Problem, regions: list[str]) -> set[int]:
+    return set().union(*(problem.regions[r] for r in regions)) if regions else set()
+
+
+def _split_clauses(problem: Problem) -> tuple[list[list[Atom]], list[str], list[Formula], bool]:
+    """Top-level clauses: disjunctions of positive atoms, ``!final(R)`` regions, the rest; and 'trivially false'."""
+    covers: list[list[Atom]] = []
+    no_final: list[str] = []
+    rest: list[Formula] = []
+    false = False
+    for c in conjuncts(problem.task):
+        if isinstance(c, Const):
+            false |= not c.value
+            continue
+        if isinstance(c, Not) and isinstance(c.arg, Atom):
+            if c.arg.kind == "final":
+                no_final.append(c.arg.region)
+            # top-level !visit(R): problem.forbidden, removed from the network
+            continue
+        disj = _positive_disjunction(c)
+        if disj is not None:
+            covers.append(disj)
+        else:
+            rest.append(c)
+    return covers, no_final, rest, false
+
+
+def _positive_disjunction(f: Formula) -> list[Atom] | None:
+    if isinstance(f, Atom):
+        return [f]
+    if isinstance(f, Or):
+        out: list[Atom] = []
+        for a in f.args:
+            sub = _positive_disjunction(a)
+            if sub is None:
+                return None
+            out += sub
+        return out
+    return None
+
+
+def _polarity(f: Formula, sign: int, out: dict[Atom, set[int]]) -> None:
+    """Collect the signs (+1, -1) under which each atom occurs."""
+    if isinstance(f, Atom):
+        out.setdefault(f, set()).add(sign)
+    elif isinstance(f, Not):
+        _polarity(f.arg, -sign, out)
+    elif isinstance(f, (AndF, Or)):
+        for a in f.args:
+            _polarity(a, sign, out)
+    elif isinstance(f, Implies):
+        _polarity(f.left, -sign, out)
+        _polarity(f.right, sign, out)
+
+
+TWIN_MODELS = ("auto", "pair", "split")
+
+
+def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
+    """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
+
+    ``twin_model`` chooses how each secret robot is tied to its twin:
+    ``pair`` (one flow over observation-equivalent cell pairs), ``split``
+    (two flows synchronised per label) or ``auto`` (the one with fewer arcs).
+    """
+    if twin_model not in TWIN_MODELS:
+        raise EngineError(f"engine ilp: twin_model must be one of {', '.join(TWIN_MODELS)}, got {twin_model!r}")
+    h = problem.horizon
+    if h is None:
+        raise EngineError("engine ilp: needs a fixed horizon")
+    h2 = 2 * h
+    net = problem.net
+    n = net.n_places
+    moves = _Moves.of(problem)
+    secret = list(problem.secret_index)
+    merged = tuple(j for j in range(problem.n_robots) if j not in set(secret))
+    initial_mode = problem.hide == "initial"
+    covers, no_final, rest, trivially_false = _split_clauses(problem)
+
+    allowed = np.ones(n, dtype=bool)
+    allowed[list(problem.forbidden)] = False
+    final_ok = allowed.copy()
+    final_ok[list(_final_cells(problem, no_final))] = False
+
+    b = MILPBuilder()
+    flows: list[_Flow] = []
+    twin_cell_parts: list[np.ndarray] = []
+    twin_trans_parts: list[np.ndarray] = []
+    twin_models: dict[int, str] = {}
+    reason: str | None = "the task is the constant false" if trivially_false else None
+
+    def add_flow(fl: _Flow, layers: list[np.ndarray], supply: np.ndarray, upper: float, integer_name: str) -> None:
+        """Columns and conservation rows of a single (non-pair) flow over the layer masks."""
+        for s in range(1, h2 + 1):
+            a, c, t = _layer_arcs(moves, s, layers[s - 1], layers[s])
+            cost = np.where(t >= 0, problem.weights[np.maximum(t, 0)], 0.0) if fl.real else 0.0
+            cols = b.add_cols(
+                len(a), cost=cost, upper=upper, integer=True, kind=np.where(t >= 0, FIRE, WAIT), robot=fl.robot,
+                twin=fl.twin, substep=s, transition=t, cell=c,
+                names=[f"{integer_name}_{s}_{net.places[x]}_{net.places[y]}" for x, y in zip(a, c)],
+            )
+            twin_cell_parts.append(np.full(len(a), -1))
+            twin_trans_parts.append(np.full(len(a), -1))
+            fl.cols.append(cols)
+            fl.substep.append(np.full(len(a), s))
+            fl.src.append(a)
+            fl.dst.append(c)
+            fl.trans.append(t)
+        flows.append(fl)
+        _conservation(b, fl, supply, h2, n)
+
+    # The non-secret robots: one integer flow.
+    if merged:
+        start = np.zeros(n)
+        for j in merged:
+            start[problem.starts[j]] += 1
+        layers = _sweep(moves, start > 0, allowed, final_ok, h2)
+        if not layers[0][start > 0].all():
+            reason = reason or "a non-secret robot cannot reach an admissible final cell within the horizon"
+        add_flow(_Flow(("merged",), MERGED, False, True), layers, start, float(len(merged)), "x")
+
+    # Each secret robot with its twin.
+    for j in secret:
+        name = problem.robots[j]
+        s0 = problem.starts[j]
+        if initial_mode:
+            P0 = sp.csr_matrix((np.ones(n - 1), (np.full(n - 1, s0), np.delete(np.arange(n), s0))), shape=(n, n))
+        else:
+            P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
+        pairs, pair_arcs = _pair_sweep(moves, P0, allowed, final_ok, initial_mode, h2)
+        if pairs[0].nnz == 0:
+            reason = reason or f"no twin trajectory can hide robot {name} within the horizon"
+        robot_layers = [np.asarray(P.sum(axis=1)).ravel() > 0 for P in pairs]
+        twin_layers = [np.asarray(P.sum(axis=0)).ravel() > 0 for P in pairs]
+        split_arcs = sum(
+            len(_layer_arcs(moves, s, L[s - 1], L[s])[0]) for L in (robot_layers, twin_layers) for s in range(1, h2 + 1)
+        )
+        use_pair = twin_model == "pair" or (twin_model == "auto" and sum(pair_arcs) <= split_arcs)
+        twin_models[j] = "pair" if use_pair else "split"
+        if use_pair:
+            fl = _Flow(("pair", j), j, False, True)
+            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts)
+            flows.append(fl)
+            _pair_conservation(b, fl, pairs, h2, n)
+        else:
+            real = _Flow(("real", j), j, False, True)
+            supply = np.zeros(n)
+            supply[s0] = 1
+            add_flow(real, robot_layers, supply, 1.0, f"x_{name}")
+            twin = _Flow(("twin", j), j, True, False)
+            add_flow(twin, twin_layers, None if initial_mode else supply, 1.0, f"x_{name}_twin")  # type: ignore[arg-type]
+            _synchronise(b, real, twin, moves, h2, name)
+            _separate_finals(b, real, twin, h2, n, initial_mode, name)
+
+    twin_cell = np.concatenate(twin_cell_parts) if twin_cell_parts else np.zeros(0, dtype=np.int64)
+    twin_trans = np.concatenate(twin_trans_parts) if twin_trans_parts else np.zeros(0, dtype=np.int64)
+
+    # The task over the real flows.
+    occ_cols, occ_step, occ_cell, occ_flow, caps = [], [], [], [], []
+    for fi, fl in enumerate(flows):
+        if fl.real and fl.cols:
+            occ_cols.append(fl.cat("cols"))
+            occ_step.append(fl.cat("substep"))
+            occ_cell.append(fl.cat("dst"))
+            occ_flow.append(np.full(len(occ_cols[-1]), fi))
+        caps.append(float(len(merged)) if fl.key == ("merged",) else 1.0)
+    cat = lambda p: np.concatenate(p) if p else np.zeros(0, dtype=np.int64)  # noqa: E731
+    oc, os_, ocell, ofl = cat(occ_cols), cat(occ_step), cat(occ_cell), cat(occ_flow)
+
+    def atom_cols(a: Atom) -> np.ndarray:
+        inside = np.isin(ocell, list(problem.regions[a.region]))
+        return inside & (os_ == h2) if a.kind == "final" else inside
+
+    for group in covers:
+        mask = np.zeros(len(oc), dtype=bool)
+        for a in group:
+            mask |= atom_cols(a)
+        b.add_row((oc[mask], np.ones(int(mask.sum()))), lower=1, name=f"task_{'_or_'.join(map(str, group))}")
+
+    indicators: list[tuple[int, Formula]] = []
+    if rest:
+        polarity: dict[Atom, set[int]] = {}
+        for c in rest:
+            _polarity(c, +1, polarity)
+        atom_var: dict[Atom, int] = {}
+        for a in atoms(AndF(tuple(rest))):
+            y = int(b.add_cols(1, upper=1, integer=True, kind=AUX, names=[f"y_{a.kind}_{a.region}"])[0])
+            atom_var[a] = y
+            indicators.append((y, a))
+            mask = atom_cols(a)
+            if +1 in polarity[a]:  # y = 1 only if some real robot is there
+                b.add_row((np.concatenate([[y], oc[mask]]), np.concatenate([[1.0], -np.ones(int(mask.sum()))])),
+                          upper=0, name=f"link_{a.kind}_{a.region}_up")
+            if -1 in polarity[a]:  # y = 0 forces every real flow out of the region, layer by layer
+                for fi in np.unique(ofl[mask]):
+                    for s in np.unique(os_[mask & (ofl == fi)]):
+                        sel = mask & (ofl == fi) & (os_ == s)
+                        coefs = np.concatenate([np.ones(int(sel.sum())), [-caps[fi]]])
+                        b.add_row((np.concatenate([oc[sel], [y]]), coefs), upper=0,
+                                  name=f"link_{a.kind}_{a.region}_f{fi}_s{s}")
+        for c in rest:
+            z = _tseitin(b, c, atom_var, indicators)
+            b.add_row({z: 1.0}, lower=1, name="task_clause")
+
+    arc_index: dict[tuple, int] = {}
+    for fl in flows:
+        cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
+        if fl.key[0] == "pair":
+            tsrc, tdst = fl.cat("tsrc"), fl.cat("tdst")
+            for col, s, a, c, ta, tc in zip(cols, st, src, dst, tsrc, tdst):
+                arc_index[(fl.key, int(s), int(a), int(c), int(ta), int(tc))] = int(col)
+        else:
+            for col, s, a, c in zip(cols, st, src, dst):
+                arc_index[(fl.key, int(s), int(a), int(c))] = int(col)
+
+    milp = b.build()
+    pad = milp.n_cols - len(twin_cell)
+    return ILPModel(
+        milp=milp,
+        twin_cell=np.concatenate([twin_cell, np.full(pad, -1)]),
+        twin_transition=np.concatenate([twin_trans, np.full(pad, -1)]),
+        twin_models=twin_models,
+        merged=merged,
+        arc_index=arc_index,
+        indicators=indicators,
+        infeasible_reason=reason,
+    )
+
+
+def _conservation(b: MILPBuilder, fl: _Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
+    """Flow conservation at every node; supply at layer 0 (or one unit anywhere if None)."""
+    cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
+    # node id = layer * n + cell; outflow of layer s-1 nodes, inflow of layer s nodes
+    out_node = (st - 1) * n + src
+    in_node = st * n + dst
+    if supply is None:  # hide: initial, the twin starts at any admissible cell: one unit leaves layer 0
+        first = st == 1
+        b.add_row((cols[first], np.ones(int(first.sum()))), lower=1, upper=1, name=f"start_{fl.key}")
+    else:
+        for c in np.flatnonzero(supply):
+            sel = out_node == c
+            b.add_row((cols[sel], np.ones(int(sel.sum()))), lower=supply[c], upper=supply[c],
+                      name=f"start_{fl.key}_{c}")
+    nodes = np.unique(in_node[st < h2])
+    if len(nodes) == 0:
+        return
+    # one row per inner node: inflow - outflow = 0, assembled as a sparse block
+    rows_in = np.searchsorted(nodes, in_node)
+    ok_in = (st < h2) & (rows_in < len(nodes))
+    ok_in[ok_in] = nodes[rows_in[ok_in]] == in_node[ok_in]
+    rows_out = np.searchsorted(nodes, out_node)
+    ok_out = (st > 1) & (rows_out < len(nodes))
+    ok_out[ok_out] = nodes[rows_out[ok_out]] == out_node[ok_out]
+    m = len(cols)
+    mat = sp.csr_matrix(
+        (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
+         (np.concatenate([rows_in[ok_in], rows_out[ok_out]]),
+          np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
+        shape=(len(nodes), m),
+    )
+    b.add_block([(cols, mat)], 0, 0, names=[f"flow_{'_'.join(map(str, fl.key))}_{v}" for v in nodes])
+
+
+def _add_pair_flow(b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list) -> None:
+    """Columns of the pair flow: one per compatible (robot move, twin move) between useful pairs."""
+    n = moves.n
+    net = problem.net
+    # options out of each cell per parity: (cell, destination, transition, label)
+    for s in range(1, len(pairs)):
+        before, after = pairs[s - 1].tocoo(), pairs[s]
+        ts = moves.parity(s)
+        opt_src = np.concatenate([np.arange(n), moves.src[ts]])
+        opt_dst = np.concatenate([np.arange(n), moves.dst[ts]])
+        opt_t = np.concatenate([np.full(n, -1), ts])
+        opt_lab = np.concatenate([np.full(n, -1), moves.label[ts]])
+        order = np.argsort(opt_src, kind="stable")
+        opt_src, opt_dst, opt_t, opt_lab = opt_src[order], opt_dst[order], opt_t[order], opt_lab[order]
+        ptr = np.searchsorted(opt_src, np.arange(n + 1))
+        pa, pb = before.row.astype(np.int64), before.col.astype(np.int64)
+        # robot options per pair
+        deg_a = ptr[pa + 1] - ptr[pa]
+        i1 = np.repeat(np.arange(len(pa)), deg_a)
+        oa = _ranges(ptr[pa], deg_a)
+        # twin options per (pair, robot option)
+        bb = pb[i1]
+        deg_b = ptr[bb + 1] - ptr[bb]
+        i2 = np.repeat(np.arange(len(i1)), deg_b)
+        ob = _ranges(ptr[bb], deg_b)
+        oa = oa[i2]
+        pair_i = i1[i2]
+        ok = np.ones(len(oa), dtype=bool)
+        if s % 2 == 0:  # the same label, or both stay
+            ok &= opt_lab[oa] == opt_lab[ob]
+        na, nb = opt_dst[oa], opt_dst[ob]
+        ok &= np.asarray(after[na, nb]).ravel() > 0
+        oa, ob, pair_i, na, nb = oa[ok], ob[ok], pair_i[ok], na[ok], nb[ok]
+        t_r, t_t = opt_t[oa], opt_t[ob]
+        cost = np.where(t_r >= 0, problem.weights[np.maximum(t_r, 0)], 0.0)
+        cols = b.add_cols(
+            len(oa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
+            twin=False, substep=s, transition=t_r, cell=na,
+            names=[f"p_{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
+                   for x, y, u, v in zip(pa[pair_i], na, pb[pair_i], nb)],
+        )
+        tcells.append(nb)
+        ttrans.append(t_t)
+        fl.cols.append(cols)
+        fl.substep.append(np.full(len(cols), s))
+        fl.src.append(pa[pair_i])
+        fl.dst.append(na)
+        fl.trans.append(t_r)
+        fl.tsrc.append(pb[pair_i])
+        fl.tdst.append(nb)
+        fl.ttrans.append(t_t)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenation of ``range(starts[i], starts[i] + counts[i])``."""
+    if len(counts) == 0:
+        return np.zeros(0, dtype=np.int64)
+    total = int(counts.sum())
+    offs = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+    return np.arange(total) + offs
+
+
+def _pair_conservation(b: MILPBuilder, fl: _Flow, pairs, h2: int, n: int) -> None:
+    """One unit leaves layer 0 and is conserved at every inner pair node."""
+    cols, st = fl.cat("cols"), fl.cat("substep")
+    src, dst, tsrc, tdst = fl.cat("src"), fl.cat("dst"), fl.cat("tsrc"), fl.cat("tdst")
+    first = st == 1
+    b.add_row((cols[first], np.ones(int(first.sum()))), lower=1, upper=1, name=f"start_{fl.key}")
+    nn = n * n
+    in_node = st * nn + dst * n + tdst
+    out_node = (st - 1) * nn + src * n + tsrc
+    nodes = np.unique(in_node[st < h2])
+    if len(nodes) == 0:
+        return
+    rows_in = np.searchsorted(nodes, in_node)
+    ok_in = (st < h2) & (rows_in < len(nodes))
+    ok_in[ok_in] = nodes[rows_in[ok_in]] == in_node[ok_in]
+    rows_out = np.searchsorted(nodes, out_node)
+    ok_out = (st > 1) & (rows_out < len(nodes))
+    ok_out[ok_out] = nodes[rows_out[ok_out]] == out_node[ok_out]
+    mat = sp.csr_matrix(
+        (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
+         (np.concatenate([rows_in[ok_in], rows_out[ok_out]]),
+          np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
+        shape=(len(nodes), len(cols)),
+    )
+    b.add_block([(cols, mat)], 0, 0, names=[f"pflow_{fl.robot}_{v}" for v in nodes])
+
+
+def _synchronise(b: MILPBuilder, real: _Flow, twin: _Flow, moves: _Moves, h2: int, name: str) -> None:
+    """At every even sub-step, the robot and its twin fire the same label (waits follow: one unit each)."""
+    rc, rs, rt = real.cat("cols"), real.cat("substep"), real.cat("trans")
+    tc, ts_, tt = twin.cat("cols"), twin.cat("substep"), twin.cat("trans")
+    rl = np.where(rt >= 0, moves.label[np.maximum(rt, 0)], -1)
+    tl = np.where(tt >= 0, moves.label[np.maximum(tt, 0)], -1)
+    for s in range(2, h2 + 1, 2):
+        for e in np.union1d(rl[(rs == s) & (rl >= 0)], tl[(ts_ == s) & (tl >= 0)]):
+            r_sel = (rs == s) & (rl == e)
+            t_sel = (ts_ == s) & (tl == e)
+            b.add_row((np.concatenate([rc[r_sel], tc[t_sel]]),
+                       np.concatenate([np.ones(int(r_sel.sum())), -np.ones(int(t_sel.sum()))])),
+                      lower=0, upper=0, name=f"sync_{name}_{s}_e{e}")
+
+
+def _separate_finals(b: MILPBuilder, real: _Flow, twin: _Flow, h2: int, n: int, initial_mode: bool, name: str) -> None:
+    """Different final cells (``x + x' <= 1``), or equal ones in mode initial."""
+    rc, rs, rd = real.cat("cols"), real.cat("substep"), real.cat("dst")
+    tc, ts_, td = twin.cat("cols"), twin.cat("substep"), twin.cat("dst")
+    rf, tf = rs == h2, ts_ == h2
+    for c in np.union1d(rd[rf], td[tf]):
+        r_sel, t_sel = rf & (rd == c), tf & (td == c)
+        sign = -1.0 if initial_mode else 1.0
+        coefs = (np.concatenate([rc[r_sel], tc[t_sel]]),
+                 np.concatenate([np.ones(int(r_sel.sum())), sign * np.ones(int(t_sel.sum()))]))
+        if initial_mode:
+            b.add_row(coefs, lower=0, upper=0, name=f"same_final_{name}_{c}")
+        elif r_sel.any() and t_sel.any():
+            b.add_row(coefs, upper=1, name=f"apart_{name}_{c}")
+
+
+def _tseitin(b: MILPBuilder, f: Formula, atom_var: dict[Atom, int], out: list[tuple[int, Formula]]) -> int:
+    """A binary column equal to the truth of ``f`` over the atom indicators."""
+    if isinstance(f, Atom):
+        return atom_var[f]
+    z = int(b.add_cols(1, upper=1, integer=True, kind=AUX, names=[f"z{len(out)}"])[0])
+    out.append((z, f))
+    if isinstance(f, Const):
+        b.add_row({z: 1.0}, lower=float(f.value), upper=float(f.value))
+    elif isinstance(f, Not):
+        a = _tseitin(b, f.arg, atom_var, out)
+        b.add_row({z: 1.0, a: 1.0}, lower=1, upper=1)
+    else:
+        if isinstance(f, Implies):
+            left = _tseitin(b, Not(f.left), atom_var, out)
+            args, conj = [left, _tseitin(b, f.right, atom_var, out)], False
+        else:
+            args, conj = [_tseitin(b, a, atom_var, out) for a in f.args], isinstance(f, AndF)
+        k = len(args)
+        if conj:  # z <= a_i, z >= sum a_i - (k - 1)
+            for a in args:
+                b.add_row({z: 1.0, a: -1.0}, upper=0)
+            b.add_row(([z, *args], [1.0] + [-1.0] * k), lower=-(k - 1))
+        else:  # z >= a_i, z <= sum a_i
+            for a in args:
+                b.add_row({z: 1.0, a: -1.0}, lower=0)
+            b.add_row(([z, *args], [1.0] + [-1.0] * k), upper=0)
+    return z
+
+
+def build(problem: Problem) -> MILP:
+    """The compact MILP of ``problem`` (for ``opaqueplan export``)."""
+    return formulate(problem).milp
+
+
+# -- decoding and warm starts ----------------------------------------------------
+Paths = list[tuple[int, ...]]
+
+
+def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dict[int, tuple[int, ...]]]:
+    """Per-robot paths and twins, read through the column map (and the pair flows' twin columns)."""
+    h2 = 2 * problem.horizon
+    cm = model.milp.columns
+    net = problem.net
+    counts = np.rint(np.asarray(x)).astype(np.int64)
+    active = np.flatnonzero((counts > 0) & (cm.kind != AUX))
+    source = np.where(cm.transition >= 0, net.src[np.maximum(cm.transition, 0)], cm.cell)
+    tsource = np.where(model.twin_transition >= 0, net.src[np.maximum(model.twin_transition, 0)], model.twin_cell)
+    # (robot, twin) -> per sub-step a list of [source, destination, remaining count, twin source, twin destination]
+    arcs: dict[tuple[int, bool], list[list[list[int]]]] = {}
+    for col in active:
+        key = (int(cm.robot[col]), bool(cm.twin[col]))
+        per = arcs.setdefault(key, [[] for _ in range(h2 + 1)])
+        per[int(cm.substep[col])].append(
+            [int(source[col]), int(cm.cell[col]), int(counts[col]), int(tsource[col]), int(model.twin_cell[col])]
+        )
+
+    def trace(key: tuple[int, bool], start: int) -> list[int]:
+        path = [start]
+        for s in range(1, h2 + 1):
+            for arc in arcs.get(key, [[]] * (h2 + 1))[s]:
+                if arc[0] == path[-1] and arc[2] > 0:
+                    arc[2] -= 1
+                    path.append(arc[1])
+                    break
+            else:
+                raise EngineError(f"engine ilp: the solution has no arc out of {net.places[path[-1]]} at sub-step {s}")
+        return path
+
+    paths: dict[int, tuple[int, ...]] = {}
+    for j in model.merged:
+        paths[j] = tuple(trace((MERGED, False), problem.starts[j]))
+    twins: dict[int, tuple[int, ...]] = {}
+    for j, kind in model.twin_models.items():
+        if kind == "split":
+            paths[j] = tuple(trace((j, False), problem.starts[j]))
+            first = arcs.get((j, True), [[]] * 2)[1]
+            t0 = first[0][0] if first else problem.starts[j]
+            twins[j] = tuple(trace((j, True), t0))
+        else:
+            per = arcs.get((j, False), [[] for _ in range(h2 + 1)])
+            robot, twin = [problem.starts[j]], [per[1][0][3] if per[1] else problem.starts[j]]
+            for s in range(1, h2 + 1):
+                arc = next(a for a in per[s] if a[0] == robot[-1] and a[3] == twin[-1])
+                robot.append(arc[1])
+                twin.append(arc[4])
+            paths[j], twins[j] = tuple(robot), tuple(twin)
+    return [paths[j] for j in range(problem.n_robots)], twins
+
+
+def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int, ...]]) -> np.ndarray | None:
+    """The column vector of a known plan (a MIP start), or None if the plan does not fit the model."""
+    from ..spec import evaluate
+
+    x = np.zeros(model.milp.n_cols)
+    h2 = 2 * problem.horizon
+    try:
+        for j in model.merged:
+            p = paths[j]
+            for s in range(1, h2 + 1):
+                x[model.arc_index[(("merged",), s, p[s - 1], p[s])]] += 1
+        for j, kind in model.twin_models.items():
+            p, q = paths[j], twins[j]
+            for s in range(1, h2 + 1):
+                if kind == "pair":
+                    x[model.arc_index[(("pair", j), s, p[s - 1], p[s], q[s - 1], q[s])]] = 1
+                else:
+                    x[model.arc_index[(("real", j), s, p[s - 1], p[s])]] = 1
+                    x[model.arc_index[(("twin", j), s, q[s - 1], q[s])]] = 1
+    except KeyError:
+        return None
+    visited = {r for r, cells in problem.regions.items() if any(c in cells for p in paths for c in p[1:])}
+    final = {r for r, cells in problem.regions.items() if any(p[-1] in cells for p in paths)}
+    for col, f in model.indicators:
+        x[col] = float(evaluate(f, visited, final))
+    m = model.milp
+    ax = m.A @ x
+    if np.any(ax < m.row_lower - 1e-6) or np.any(ax > m.row_upper + 1e-6):
+        return None
+    return x
+
+
+def _warm_start(problem: Problem, model: ILPModel, options: SolveOptions) -> tuple[np.ndarray | None, str]:
+    """A MIP start from the ``search`` engine when it is available (it is exact and usually quick)."""
+    from . import ENGINES, get_engine
+
+    if "search" not in ENGINES:
+        return None, "no warm start (engine search not available)"
+    try:
+        limit = options.time_limit / 4 if options.time_limit else None
+        res = get_engine("search").solve(problem, SolveOptions(time_limit=limit, seed=options.seed))
+    except Exception as exc:  # a failed heuristic must never stop the exact solve
+        return None, f"no warm start (search: {type(exc).__name__})"
+    if res.paths is None:
+        return None, f"no warm start (search: {res.status})"
+    x = encode(problem, model, list(res.paths), res.twins)
+    return x, ("warm start from search" if x is not None else "no warm start (search plan does not fit the model)")
+
+
+class CompactILP:
+    """The compact flow ILP solved by a MILP backend (HiGHS by default)."""
+
+    name = "ilp"
+    warm_start: bool = True
+
+    def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        t0 = time.perf_counter()
+        model = formulate(problem)
+        build_time = time.perf_counter() - t0
+        milp = model.milp
+        notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
+        backend = get_backend(options.solver)
+        start = None
+        if self.warm_start and model.infeasible_reason is None:
+            start, note = _warm_start(problem, model, options)
+            notes.append(note)
+        progress: Callable[[dict], None] | None = options.progress
+        res = backend.solve(
+            milp,
+            SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose,
+                          mip_start=start, progress=progress),
+        )
+        stats = SolveStats(
+            engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
+            solve_time=res.time, gap=res.gap, bound=res.bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
+            n_nonzeros=milp.n_nonzeros, nodes=res.nodes, notes=tuple(notes),
+        )
+        if res.x is None:
+            reasons = (model.infeasible_reason,) if res.status == "infeasible" and model.infeasible_reason else ()
+            return EngineResult(res.status, problem.horizon, None, {}, None, stats, reasons)
+        paths, twins = decode(problem, model, res.x)
+        return EngineResult(res.status, problem.horizon, tuple(paths), twins, res.objective, stats)
