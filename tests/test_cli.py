@@ -131,3 +131,13 @@ def test_console_script_runs_as_a_process(tmp_path):
         [sys.executable, "-m", "opaqueplan.cli", "solve", "missing.yaml"], capture_output=True, text=True, cwd=tmp_path
     )
     assert r.returncode == 2 and r.stderr == "error: 'missing.yaml': no such scenario file\n"
+
+
+def test_net_prints_the_papers_label_sets(cli, write):
+    r = cli("net", write(PAPER_YAML))
+    assert r.code == 0
+    lines = r.out.splitlines()
+    assert lines[0] == "16 places, 48 transitions, labels {e1, e2, e3, e4}"
+    assert "T(e1) = {t2, t3, t4, t16, t17, t18, t30, t31, t32, t44}" in lines
+    assert "T(e4) = {t9, t14, t27, t37, t41, t42, t47}" in lines
+    assert lines[-1] == "T_u = {t13, t23, t28}"

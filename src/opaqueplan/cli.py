@@ -246,6 +246,28 @@ def export(
         _fail(exc)
 
 
+@app.command()
+def net(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    transitions: Annotated[bool, typer.Option("--transitions", help="List every transition.")] = False,
+) -> None:
+    """Describe the labeled Petri net: places, transitions, label sets T(e) and T_u."""
+    from .scenario import load
+
+    try:
+        problem = load(scenario)
+    except OpaqueplanError as exc:
+        _fail(exc)
+    lpn = problem.net
+    print(f"{lpn.n_places} places, {lpn.n_transitions} transitions, labels {{{', '.join(lpn.alphabet)}}}")
+    for label in lpn.alphabet:
+        print(f"T({label}) = {{{', '.join(lpn.transitions[t] for t in lpn.T(label))}}}")
+    print(f"T_u = {{{', '.join(lpn.transitions[t] for t in lpn.T_u)}}}")
+    if transitions:
+        for t in range(lpn.n_transitions):
+            print(lpn.describe(t))
+
+
 def main() -> None:
     """Entry point of the ``opaqueplan`` script."""
     try:

@@ -259,6 +259,8 @@ class Plan:
             if r.intruder_estimate is not None:
                 what = "final cell" if self.hide == "final" else "start cell"
                 lines.append(f"  intruder's estimate of its {what}: {{{', '.join(r.intruder_estimate)}}}")
+            if r.untimed_estimate is not None and r.untimed_estimate != r.intruder_estimate:
+                lines.append(f"  (from the label word alone, untimed: {{{', '.join(r.untimed_estimate)}}})")
         return "\n".join(lines)
 
 
