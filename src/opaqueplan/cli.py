@@ -32,6 +32,7 @@ SolverOpt = Annotated[str, typer.Option("--solver", help="MILP backend for the I
 JsonOpt = Annotated[Path | None, typer.Option("--json", "-o", help="Write the plan as JSON here.")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
+PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Draw the plan here (.png, .svg or .pdf).")]
 
 
 def _console(stderr: bool = False):
@@ -86,7 +87,9 @@ def write_text_atomic(path: Path, text: str) -> None:
         raise
 
 
-def _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, inputs, extra=None) -> None:
+def _solve_and_show(
+    problem, engine, horizon, time_limit, solver, json_out, force, quiet, inputs, extra=None, plot_out=None
+) -> None:
     from . import api
     from .engines import SolveOptions
 
@@ -98,6 +101,11 @@ def _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, forc
     check_output(json_out, "--json", force, inputs)
     for opt, path in (extra or {}).items():
         check_output(path, opt, force, inputs)
+    if plot_out is not None:
+        from .plot import check_format
+
+        check_format(plot_out, "--plot")  # before solving: a long solve must not end in a refusal
+        check_output(plot_out, "--plot", force, inputs)
     console = _console()
     chosen = api.pick_engine(problem, engine)
     if not quiet and engine == "auto":
@@ -114,6 +122,12 @@ def _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, forc
             console.print(f"time: build {s.build_time:.3f} s, solve {s.solve_time:.3f} s{size}", markup=False)
         if json_out is not None:
             console.print(f"plan written to {json_out}", markup=False)
+    if plot_out is not None:
+        from .plot import save_plot
+
+        save_plot(problem, plan, plot_out)
+        if not quiet:
+            console.print(f"picture written to {plot_out}", markup=False)
     return plan
 
 
@@ -125,6 +139,7 @@ def solve(
     time_limit: TimeOpt = None,
     solver: SolverOpt = "highs",
     json_out: JsonOpt = None,
+    plot_out: PlotOpt = None,
     force: ForceOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -133,7 +148,9 @@ def solve(
 
     try:
         problem = load(scenario)
-        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, (scenario,))
+        _solve_and_show(
+            problem, engine, horizon, time_limit, solver, json_out, force, quiet, (scenario,), plot_out=plot_out
+        )
     except OpaqueplanError as exc:
         _fail(exc)
 
@@ -178,6 +195,7 @@ def example(
     time_limit: TimeOpt = None,
     solver: SolverOpt = "highs",
     json_out: JsonOpt = None,
+    plot_out: PlotOpt = None,
     force: ForceOpt = False,
     quiet: QuietOpt = False,
     show: Annotated[bool, typer.Option("--show", help="Print the scenario YAML instead of solving.")] = False,
@@ -196,7 +214,7 @@ def example(
         problem = loads(text, source=f"example {name}")
         if not quiet:
             _console().print(f"{name}: {EXAMPLES[name][0]}", markup=False)
-        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, ())
+        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, (), plot_out=plot_out)
     except OpaqueplanError as exc:
         _fail(exc)
 
@@ -266,6 +284,73 @@ def net(
     if transitions:
         for t in range(lpn.n_transitions):
             print(lpn.describe(t))
+
+
+def _load_plan(scenario: Path, plan_file: Path):
+    """Scenario and plan, the plan replayed by the verifier (so estimates are filled in)."""
+    from .plan import Plan
+    from .scenario import load
+    from .verify import verify as run_verify
+
+    problem = load(scenario)
+    plan = Plan.load(plan_file, problem)
+    problem = problem.replace(horizon=plan.horizon)
+    return problem, plan.with_report(run_verify(problem, plan))
+
+
+@app.command()
+def plot(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    plan_file: Annotated[Path | None, typer.Argument(metavar="[PLAN.json]", help="Plan JSON; none: the map only.")]
+    = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="Picture to write (.png, .svg or .pdf).")]
+    = Path("plan.png"),
+    title: Annotated[str | None, typer.Option("--title", help="Title above the picture.")] = None,
+    force: ForceOpt = False,
+) -> None:
+    """Draw a workspace and a plan: regions by role, paths, twins, the intruder's estimate."""
+    from .plot import check_format, save_plot
+    from .scenario import load
+
+    try:
+        check_format(output, "--output")
+        inputs = (scenario,) + ((plan_file,) if plan_file is not None else ())
+        check_output(output, "--output", force, inputs)
+        if plan_file is None:
+            problem, plan = load(scenario), None
+        else:
+            problem, plan = _load_plan(scenario, plan_file)
+        save_plot(problem, plan, output, title=title)
+        print(f"picture written to {output}")
+        if plan is not None and not plan.report.ok:
+            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
+    except OpaqueplanError as exc:
+        _fail(exc)
+
+
+@app.command()
+def animate(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="GIF to write.")] = Path("plan.gif"),
+    fps: Annotated[int, typer.Option("--fps", min=1, max=50, help="Frames per second.")] = 6,
+    force: ForceOpt = False,
+) -> None:
+    """An animated GIF: robots moving sub-step by sub-step, the intruder's estimate evolving."""
+    from .plot import check_format
+
+    try:
+        check_format(output, "--output", (".gif",))
+        check_output(output, "--output", force, (scenario, plan_file))
+        problem, plan = _load_plan(scenario, plan_file)
+        from .animate import save_animation
+
+        n = save_animation(problem, plan, output, fps=fps)
+        print(f"animation written to {output} ({n} frames)")
+        if not plan.report.ok:
+            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
+    except OpaqueplanError as exc:
+        _fail(exc)
 
 
 def main() -> None:

@@ -23,14 +23,16 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+import tempfile
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError
+from .errors import OpaqueplanError, ScenarioError
 from .plan import Plan
 from .problem import Problem
 from .spec import atoms
@@ -51,7 +53,10 @@ FORMATS = (".png", ".svg", ".pdf")
 
 def _pyplot():
     """pyplot on the Agg backend: works without a display, never opens a window."""
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise OpaqueplanError("plotting needs matplotlib: pip install 'opaqueplan[plot]'") from None
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
@@ -418,6 +423,25 @@ def save_plot(problem: Problem, plan: Plan | None, path: str | Path, *, title: s
     plt = _pyplot()
     fig = plot_plan(problem, plan, title=title)
     try:
-        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower()))
     finally:
         plt.close(fig)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_atomic(path: Path, write: Callable[[Path], object]) -> None:
+    """Call ``write`` on a temporary name beside ``path``, then rename: no half-written pictures."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes the file private; a picture is not
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,213 @@
+"""Animated plans: the robots moving sub-step by sub-step, the intruder's estimate evolving.
+
+Each frame shows the markings ``M_0, M_u1, M_o1, …`` in turn (with a few
+in-between frames so the motion can be followed). Robots are filled discs,
+twins hollow discs on dashed trails, and for each secret robot the cells the
+intruder still considers possible are outlined in its colour:
+
+* ``hide: final``: the cells the robot may be in now, given its known start
+  and what was seen so far (:func:`opaqueplan.verify.timed_estimate` on the
+  observations up to this sub-step); at the end this is the final estimate.
+* ``hide: initial``: the start cells from which what was seen so far can be
+  produced; in the last frame the known final cell narrows it to the
+  verifier's estimate.
+
+matplotlib and pillow are imported only here (Agg backend, no display).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .petrinet import LabeledPetriNet
+from .plan import Plan
+from .plot import (
+    Canvas,
+    _compress,
+    _draw_cells,
+    _legend,
+    _pyplot,
+    check_format,
+    figure_size,
+    lane_points,
+    region_styles,
+    robot_colour,
+    write_atomic,
+)
+from .problem import Problem
+from .verify import observations, timed_estimate
+
+
+def _starts_consistent(net: LabeledPetriNet, obs: Sequence[int | None]) -> set[int]:
+    """Start cells from which some timed run shows the observations ``obs`` (sub-steps 1..len)."""
+    cells = set(range(net.n_places))
+    for k in range(len(obs) - 1, -1, -1):
+        if (k + 1) % 2 == 1:  # odd sub-step: maybe one silent move
+            cells |= {int(net.src[t]) for t in net.T_u if int(net.dst[t]) in cells}
+        elif obs[k] is not None:
+            cells = {int(net.src[t]) for t in net.T(net.alphabet[obs[k]]) if int(net.dst[t]) in cells}
+    return cells
+
+
+def estimates_over_time(problem: Problem, path: Sequence[int]) -> list[set[int]]:
+    """The intruder's estimate after each sub-step 0..2h of a secret robot's ``path`` (place indices)."""
+    net = problem.net
+    obs = observations(net, path)
+    out = []
+    for k in range(len(path)):
+        if problem.hide == "final":
+            out.append(timed_estimate(net, obs[:k], path[0], "final"))
+        elif k == len(path) - 1:
+            out.append(timed_estimate(net, obs, path[-1], "initial"))
+        else:
+            out.append(_starts_consistent(net, obs[:k]))
+    return out
+
+
+def _position(cv: Canvas, path: Sequence[int], tau: float) -> np.ndarray:
+    i = min(int(np.floor(tau)), len(path) - 1)
+    j = min(i + 1, len(path) - 1)
+    f = tau - i
+    return (1 - f) * cv.point(path[i]) + f * cv.point(path[j])
+
+
+def _trail(cv: Canvas, path: Sequence[int], tau: float, lane: float) -> np.ndarray:
+    i = min(int(np.floor(tau)), len(path) - 1)
+    pts = [cv.point(c) for c in _compress(path[: i + 1])]
+    here = _position(cv, path, tau)
+    if np.hypot(*(here - pts[-1])) > 1e-9:
+        pts.append(here)
+    return lane_points(np.array(pts), lane) if len(pts) > 1 else np.array(pts)
+
+
+def _substep_name(k: int) -> str:
+    if k == 0:
+        return "M_0 (start)"
+    i = (k + 1) // 2
+    return f"M_u{i} (silent sub-step)" if k % 2 == 1 else f"M_o{i} (observable sub-step)"
+
+
+def save_animation(
+    problem: Problem,
+    plan: Plan,
+    path: str | Path,
+    *,
+    fps: int = 6,
+    inbetween: int | None = None,
+    dpi: int = 80,
+) -> int:
+    """Write an animated GIF of ``plan``; returns the number of frames.
+
+    ``inbetween`` frames are drawn between two sub-steps (default: 3 on
+    small maps, 1 on large ones, to keep the file small).
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    path = Path(path)
+    check_format(path, "--output", (".gif",))
+    plt = _pyplot()
+    ws = problem.workspace
+    scale = max(ws.rows or 4, ws.cols or 4)
+    compact = scale > 24
+    if inbetween is None:
+        inbetween = 3 if scale <= 12 else 1
+    w, h = figure_size(problem)
+    # Constrained layout keeps the outside legend and the two-line title inside every frame.
+    fig, ax = plt.subplots(figsize=(w, 0.85 * h + 0.5), dpi=dpi, layout="constrained")
+    cv = Canvas(problem, ax, compact)
+    styles = region_styles(problem)
+    _draw_cells(cv, styles, scale <= 12 and ws.coords is not None)
+    _legend(cv, styles, plan, 8)
+    if ws.rows is not None:
+        ax.set_xlabel("x (column)")
+        ax.set_ylabel("y (row)")
+
+    index = {r: i for i, r in enumerate(problem.robots)}
+    robots = [(r, index[r.name], [ws.index[c] for c in r.path]) for r in plan.robots]
+    lane = 0.0 if compact else 0.07
+    lw = 3.0 if scale <= 12 else (2.0 if scale <= 40 else 1.3)
+    ms = 13 if scale <= 12 else (8 if scale <= 40 else 6)
+    artists: list[dict[str, Any]] = []
+    for r, j, p in robots:
+        colour = robot_colour(j)
+        a: dict[str, Any] = {
+            "trail": ax.plot([], [], color=colour, lw=lw, zorder=4, solid_capstyle="round")[0],
+            "dot": ax.plot([], [], marker="o", ms=ms, mfc=colour, mec="white", mew=1.5, zorder=8)[0],
+        }
+        if r.twin is not None:
+            tp = [ws.index[c] for c in r.twin.path]
+            a["twin_path"] = tp
+            a["twin_trail"] = ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0]
+            a["twin_dot"] = ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2, zorder=7)[0]
+        if r.secret:
+            a["estimates"] = estimates_over_time(problem, p)
+            a["patches"] = None
+        if not compact:
+            a["label"] = ax.text(0, 0, r.name, color=colour, fontsize=10, weight="bold", zorder=9)
+        artists.append(a)
+    title = ax.set_title("", fontsize=10)
+    n_sub = 2 * plan.horizon
+    hold = max(2, fps // 2)  # pause on the first and last marking
+    taus = [0.0] * hold
+    for k in range(n_sub):
+        taus += [k + f / (inbetween + 1) for f in range(inbetween + 1)]
+    taus += [float(n_sub)] * (hold + 2)
+
+    net = problem.net
+    seen_labels = [observations(net, p) for _, _, p in robots]
+
+    def frame(tau: float) -> list[Any]:
+        # Between two markings the move of sub-step k+1 is under way; the intruder's
+        # estimate changes only when it is complete.
+        moving = abs(tau - round(tau)) > 1e-9
+        k = int(np.floor(tau)) if moving else int(round(tau))
+        seen = []
+        for (r, j, p), a in zip(robots, artists):
+            colour = robot_colour(j)
+            tr = _trail(cv, p, tau, lane)
+            a["trail"].set_data(tr[:, 0], tr[:, 1])
+            pos = _position(cv, p, tau)
+            a["dot"].set_data([pos[0]], [pos[1]])
+            if "label" in a:
+                a["label"].set_position((pos[0] + 0.18, pos[1] - 0.18))
+            if "twin_path" in a:
+                ttr = _trail(cv, a["twin_path"], tau, 2.6 * lane)
+                a["twin_trail"].set_data(ttr[:, 0], ttr[:, 1])
+                tpos = _position(cv, a["twin_path"], tau)
+                a["twin_dot"].set_data([tpos[0]], [tpos[1]])
+            if "estimates" in a:
+                if a["patches"] is not None:
+                    a["patches"].remove()
+                est = sorted(a["estimates"][min(k, n_sub)])
+                d = 0.46 - 0.05 * (j % 3)
+                rects = [Rectangle((cv.point(c)[0] - d, cv.point(c)[1] - d), 2 * d, 2 * d) for c in est]
+                coll = PatchCollection(rects, facecolor=colour if compact else "none", edgecolor=colour,
+                                       alpha=0.35 if compact else 1.0, lw=0 if compact else 2.0,
+                                       linestyle=(0, (1.5, 1)), zorder=6)
+                ax.add_collection(coll)
+                a["patches"] = coll
+                seen.append(f"{r.name}: {len(est)} cell{'s' if len(est) != 1 else ''}")
+        step = min(k + 1 if moving else k, n_sub)
+        words = []
+        for (r, _, _), obs in zip(robots, seen_labels):
+            lab = obs[step - 1] if step >= 1 else None
+            words.append(f"{r.name}: {net.alphabet[lab] if lab is not None else '-'}")
+        line2 = "intruder sees " + ", ".join(words) if step >= 1 else "intruder knows the starts"
+        if seen:
+            what = "where it may be" if problem.hide == "final" else "its possible starts"
+            line2 += f"  |  {what}: " + ", ".join(seen)
+        title.set_text(f"{problem.name}: sub-step {step}/{n_sub}, {_substep_name(step)}\n{line2}")
+        return []
+
+    anim = FuncAnimation(fig, frame, frames=taus, blit=False)
+    try:
+        write_atomic(path, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi))
+    finally:
+        plt.close(fig)
+    return len(taus)
