@@ -20,10 +20,19 @@ DEFAULT_MAX_HORIZON = 64
 
 
 def pick_engine(problem: Problem, engine: str) -> str:
-    """The engine ``auto`` stands for on this problem."""
+    """The engine ``auto`` stands for on this problem.
+
+    ``search`` when its state space is small enough (see
+    :func:`opaqueplan.engines.search.estimate_states`), else the compact ILP.
+    """
     if engine != "auto":
         return engine
-    return "paper-ilp"
+    from .engines import ENGINES
+    from .engines.search import fits
+
+    if fits(problem):
+        return "search"
+    return "ilp" if "ilp" in ENGINES else "paper-ilp"
 
 
 def solve(
@@ -52,12 +61,17 @@ def solve(
 
 def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
     res = eng.solve(problem, options)
+    return _finish(problem, eng, res)
+
+
+def _finish(problem: Problem, eng, res) -> Plan:
+    """Turn an engine result into a verified plan, or raise the matching error."""
     if res.paths is None:
         if res.status == "infeasible":
-            raise InfeasibleError(
-                f"no plan within horizon {problem.horizon}" + (f": {res.reasons[0]}" if res.reasons else ""),
-                res.reasons,
-            )
+            reasons = tuple(res.reasons) or _explain(problem, res.horizon)
+            fixed = problem.horizon is not None
+            where = f"within horizon {res.horizon}" if fixed else f"at any horizon up to {res.horizon}"
+            raise InfeasibleError(f"no plan {where}" + (f": {'; '.join(reasons)}" if reasons else ""), reasons)
         raise LimitError(f"engine {eng.name} stopped ({res.stats.raw_status or res.status}) without a plan")
     plan = Plan.from_paths(
         problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats
@@ -68,16 +82,60 @@ def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
     return plan.with_report(report)
 
 
+def _explain(problem: Problem, h: int) -> tuple[str, ...]:
+    """Reasons for an infeasible result of an engine that gives none (empty if too large to tell)."""
+    from .engines.search import fits
+    from .explain import explain
+
+    return explain(problem, h) if fits(problem) else ()
+
+
 def _solve_auto_horizon(problem: Problem, eng, options: SolveOptions) -> Plan:
-    """Smallest horizon with a plan (engines may offer a better rule)."""
+    """Least cost over all horizons, at the smallest horizon reaching it (see :mod:`opaqueplan.horizon`).
+
+    The search engine scans the horizons itself. For another engine the
+    horizon is the one the search engine proves best, when the problem fits
+    it; otherwise the horizons are scanned from 1 and the scan stops once a
+    plan exists and the cost stayed the same for two more horizons (a
+    heuristic, said in the plan's notes).
+    """
+    from dataclasses import replace as dc_replace
+
+    from .engines.search import fits
+
+    if hasattr(eng, "solve_auto"):
+        return _finish(problem, eng, eng.solve_auto(problem, options))
+    if fits(problem):
+        from .horizon import search_auto_horizon
+
+        probe = search_auto_horizon(problem, options)
+        if probe.paths is None:
+            return _finish(problem, eng, probe)
+        plan = _run(problem.replace(horizon=probe.horizon), eng, options)
+        note = f"horizon auto: h = {probe.horizon} chosen by the search engine"
+        return dc_replace(plan, stats=dc_replace(plan.stats, notes=(*plan.stats.notes, note))) if plan.stats else plan
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
+    best: Plan | None = None
+    same = 0
     last: InfeasibleError | None = None
     for h in range(1, limit + 1):
         try:
-            return _run(problem.replace(horizon=h), eng, options)
+            plan = _run(problem.replace(horizon=h), eng, options)
         except InfeasibleError as exc:
             last = exc
-    raise InfeasibleError(f"no plan within horizon {limit}", last.reasons if last else ())
+            if best is None:
+                continue
+            raise
+        if best is None or plan.cost < best.cost - 1e-9:
+            best, same = plan, 0
+        else:
+            same += 1
+            if same >= 2:
+                break
+    if best is None:
+        raise InfeasibleError(f"no plan at any horizon up to {limit}", last.reasons if last else ())
+    note = f"horizon auto: h = {best.horizon}; the scan stopped when the cost stayed the same for two horizons"
+    return dc_replace(best, stats=dc_replace(best.stats, notes=(*best.stats.notes, note))) if best.stats else best
 
 
 __all__ = ["Plan", "VerificationReport", "pick_engine", "solve", "verify"]

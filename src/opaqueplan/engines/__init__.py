@@ -11,6 +11,7 @@ from .base import Engine, EngineResult, SolveOptions
 ENGINES: dict[str, str] = {
     "paper-ilp": "opaqueplan.engines.paper_ilp:PaperILP",
     "ilp": "opaqueplan.engines.ilp:CompactILP",
+    "search": "opaqueplan.engines.search:SearchEngine",
 }
 
 

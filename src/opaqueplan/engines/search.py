@@ -1,0 +1,738 @@
+"""Engine ``search``: exact optimal secure plans by dynamic programming, no ILP.
+
+Robots interact only through the task: the cost is a sum over robots and an
+atom ``visit(R)`` / ``final(R)`` holds when *some* robot makes it hold. So
+
+1. per robot, a forward dynamic program over its reachable states
+   ``(cell, visit atoms met)`` -- for a secret robot ``(cell, twin cell,
+   visit atoms met)``, where the twin is any trajectory with the same
+   observation at every sub-step -- gives the least cost of every pair
+   (visit atoms met, final atoms held by its final cell) at horizon h;
+2. a second dynamic program over (visit atoms met, final atoms met) by the
+   robots so far picks one pair per robot whose union satisfies the formula.
+
+The first part is polynomial in the map, the second exponential only in the
+number of atoms. The per-robot program is a *frontier* Bellman-Ford over
+time layers: a robot may always wait, so the least cost of a state never
+rises from one sub-step to the next, and only states whose cost fell in the
+last two sub-steps (the dynamics alternate between unobservable and
+observable sub-steps) can lower anything. Work is therefore proportional to
+the number of cost improvements, not to ``states x layers``, and the same
+program answers every horizon at once: an empty frontier proves that no
+larger horizon can lower any cost (the stopping rule of ``horizon: auto``).
+States are numpy arrays (flat ``pair * M + mask`` indices), relaxations are
+vectorised scatter-minima, and paths (and twins) are rebuilt from an undo
+log of the cost changes.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.engines import SolveOptions
+>>> res = SearchEngine().solve(paper_problem(secret=("r1",)), SolveOptions())
+>>> res.status, res.cost
+('optimal', 6.0)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import EngineError
+from ..plan import SolveStats
+from ..problem import Problem
+from ..spec import And, Atom, Const, Formula, Implies, Not, Or
+from .base import EngineResult, SolveOptions
+
+#: Above this many cells a secret robot's pair index uses sorted arrays instead of a dense n*n map.
+DENSE_PAIR_LIMIT = 1 << 24
+#: Most atoms the combination step accepts (its tables have 2**atoms entries per robot).
+MAX_ATOMS = 16
+
+
+# -- the problem, compiled once for every horizon --------------------------------------------
+@dataclass(eq=False)
+class Model:
+    """Everything the dynamic programs need, independent of the horizon.
+
+    ``vbits[c]`` / ``fbits[c]``: the visit / final atoms cell c makes true;
+    ``truth[v | f << a]``: the task's truth when exactly visit atoms ``v`` and
+    final atoms ``f`` hold (atoms the task cannot depend on are dropped).
+    """
+
+    problem: Problem
+    n: int
+    visit_atoms: tuple[Atom, ...]
+    final_atoms: tuple[Atom, ...]
+    vbits: np.ndarray
+    fbits: np.ndarray
+    truth: np.ndarray
+    forbidden: np.ndarray
+    integral: bool
+    dtype: type
+    inf: float
+    # moves by kind: 'u' (unobservable) and 'o' (observable); real ones avoid forbidden cells
+    moves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    real_moves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = field(
+        default_factory=dict
+    )
+    by_label: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    n_labels: int = 0
+
+    @property
+    def a(self) -> int:
+        return len(self.visit_atoms)
+
+    @property
+    def b(self) -> int:
+        return len(self.final_atoms)
+
+    @property
+    def M(self) -> int:  # noqa: N802 - number of visit masks
+        return 1 << self.a
+
+
+def _csr(src: np.ndarray, n: int, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Group arrays by ``src``: returns ``ptr`` (n+1) and the columns sorted by source."""
+    order = np.argsort(src, kind="stable")
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(ptr, src + 1, 1)
+    np.cumsum(ptr, out=ptr)
+    return (ptr, *(c[order] for c in cols))
+
+
+def compile_problem(problem: Problem) -> Model:
+    """Atoms, truth table, cell bits and move tables of ``problem`` (any horizon)."""
+    net = problem.net
+    n = net.n_places
+    forbidden = np.zeros(n, dtype=bool)
+    forbidden[list(problem.forbidden)] = True
+    all_atoms = atoms_of(problem)
+    # A visit atom whose region lies in forbidden cells is false in every plan (real robots never
+    # enter those cells); atoms the formula does not depend on are dropped too.
+    vis = [a for a in all_atoms if a.kind == "visit" and not forbidden[list(problem.regions[a.region])].all()]
+    fin = [a for a in all_atoms if a.kind == "final"]
+    dead = [a for a in all_atoms if a.kind == "visit" and a not in vis]
+    order = (*vis, *fin, *dead)
+    if len(order) > MAX_ATOMS + 4:
+        raise EngineError(f"engine search: the task has {len(order)} atoms; at most {MAX_ATOMS} are supported")
+    full = truth_vector(problem.task, order)
+    live = full[: 1 << (len(vis) + len(fin))]  # dead atoms false
+    vis, fin, live = _drop_irrelevant(vis, fin, live)
+    if len(vis) + len(fin) > MAX_ATOMS:
+        raise EngineError(
+            f"engine search: the task has {len(vis) + len(fin)} relevant atoms; at most {MAX_ATOMS} are supported"
+        )
+    vbits = np.zeros(n, dtype=np.int64)
+    fbits = np.zeros(n, dtype=np.int64)
+    for i, at in enumerate(vis):
+        vbits[list(problem.regions[at.region])] |= 1 << i
+    for i, at in enumerate(fin):
+        fbits[list(problem.regions[at.region])] |= 1 << i
+    w = np.asarray(problem.weights, dtype=float)
+    integral = bool(np.all(w == np.round(w))) and float(w.max(initial=0)) < 1 << 20
+    dtype = np.int32 if integral else np.float64
+    inf = float(1 << 30) if integral else np.inf
+    model = Model(problem, n, tuple(vis), tuple(fin), vbits, fbits, live, forbidden, integral, dtype, inf)
+    src, dst, lab = net.src.astype(np.int64), net.dst.astype(np.int64), net.label_id.astype(np.int64)
+    wt = w.astype(dtype)
+    for kind, sel in (("u", lab < 0), ("o", lab >= 0)):
+        model.moves[kind] = _csr(src[sel], n, dst[sel], wt[sel], lab[sel], np.flatnonzero(sel))
+        real = sel & ~forbidden[dst]
+        model.real_moves[kind] = _csr(src[real], n, dst[real], wt[real], lab[real], np.flatnonzero(real))
+    # twin moves grouped by (source cell, label) for label matching at observable sub-steps
+    obs = lab >= 0
+    L = int(lab.max(initial=-1)) + 1
+    model.n_labels = L
+    key = src[obs] * max(L, 1) + lab[obs]
+    korder = np.argsort(key, kind="stable")
+    model.by_label = (key[korder], dst[obs][korder], np.flatnonzero(obs)[korder])
+    return model
+
+
+def truth_vector(f: Formula, order: tuple[Atom, ...]) -> np.ndarray:
+    """``table[mask]``: truth of ``f`` when exactly the atoms with their bit set in mask hold.
+
+    The same table as :func:`opaqueplan.spec.truth_table`, computed on bit vectors.
+
+    >>> from opaqueplan.spec import parse
+    >>> f = parse("visit(A) -> final(B)")
+    >>> truth_vector(f, (Atom("visit", "A"), Atom("final", "B"))).tolist()
+    [True, False, True, True]
+    """
+    masks = np.arange(1 << len(order), dtype=np.int64)
+    pos = {a: i for i, a in enumerate(order)}
+
+    def ev(g: Formula) -> np.ndarray:
+        if isinstance(g, Const):
+            return np.full(len(masks), g.value)
+        if isinstance(g, Atom):
+            return (masks >> pos[g]) & 1 == 1
+        if isinstance(g, Not):
+            return ~ev(g.arg)
+        if isinstance(g, And):
+            return np.logical_and.reduce([ev(a) for a in g.args])
+        if isinstance(g, Or):
+            return np.logical_or.reduce([ev(a) for a in g.args])
+        assert isinstance(g, Implies)
+        return ~ev(g.left) | ev(g.right)
+
+    return ev(f)
+
+
+def atoms_of(problem: Problem) -> tuple[Atom, ...]:
+    from ..spec import atoms
+
+    return atoms(problem.task)
+
+
+def _drop_irrelevant(vis: list[Atom], fin: list[Atom], table: np.ndarray):
+    """Remove atoms the truth table does not depend on (fewer masks, same optima)."""
+    bits = len(vis) + len(fin)
+    keep = []
+    idx = np.arange(1 << bits)
+    for i in range(bits):
+        if not np.array_equal(table[idx & ~(1 << i)], table[idx | (1 << i)]):
+            keep.append(i)
+    if len(keep) == bits:
+        return vis, fin, table
+    sub = np.zeros(1 << len(keep), dtype=np.int64)
+    for j, i in enumerate(keep):
+        sub |= ((np.arange(1 << len(keep)) >> j) & 1) << i
+    atoms_all = [*vis, *fin]
+    kept = [atoms_all[i] for i in keep]
+    return [a for a in kept if a.kind == "visit"], [a for a in kept if a.kind == "final"], table[sub]
+
+
+# -- index of pairs (real cell, twin cell) ---------------------------------------------------
+class _PairIndex:
+    """Global index of the pairs met so far: code ``real * n + twin`` -> 0, 1, 2, ..."""
+
+    def __init__(self, n: int, paired: bool) -> None:
+        self.n = n
+        size = n * n if paired else n
+        self.dense = size <= DENSE_PAIR_LIMIT
+        if self.dense:
+            self.pos = np.full(size, -1, dtype=np.int64)
+        else:
+            self.keys = np.zeros(0, dtype=np.int64)
+            self.vals = np.zeros(0, dtype=np.int64)
+        self.codes = np.zeros(0, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def get_or_add(self, codes: np.ndarray) -> np.ndarray:
+        if self.dense:
+            idx = self.pos[codes]
+            miss = idx < 0
+            if miss.any():
+                new = np.unique(codes[miss])
+                self.pos[new] = np.arange(len(self.codes), len(self.codes) + len(new))
+                self.codes = np.concatenate([self.codes, new])
+                idx = self.pos[codes]
+            return idx
+        u = np.unique(codes)
+        at = np.searchsorted(self.keys, u)
+        found = at < len(self.keys)
+        found[found] = self.keys[at[found]] == u[found]
+        new = u[~found]
+        if len(new):
+            ids = np.arange(len(self.codes), len(self.codes) + len(new))
+            self.codes = np.concatenate([self.codes, new])
+            keys = np.concatenate([self.keys, new])
+            vals = np.concatenate([self.vals, ids])
+            o = np.argsort(keys, kind="stable")
+            self.keys, self.vals = keys[o], vals[o]
+        return self.vals[np.searchsorted(self.keys, codes)]
+
+    def find(self, code: int) -> int:
+        if self.dense:
+            return int(self.pos[code])
+        at = int(np.searchsorted(self.keys, code))
+        return int(self.vals[at]) if at < len(self.keys) and self.keys[at] == code else -1
+
+
+def _expand(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For element i repeated counts[i] times: (element index, rank 0..counts[i]-1)."""
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(counts)), counts)
+    start = np.cumsum(counts) - counts
+    return owner, np.arange(total) - start[owner]
+
+
+# -- the per-robot dynamic program -----------------------------------------------------------
+class RobotDP:
+    """Least cost of every state of one robot (with its twin if secret), sub-step by sub-step.
+
+    A state is ``pair * M + mask``; for a robot that is not secret the pair
+    is just its cell. ``V`` holds the costs at the current layer; ``log``
+    keeps, per sub-step, the states whose cost fell and their former cost, so
+    any earlier layer can be restored to rebuild a path.
+    """
+
+    def __init__(self, model: Model, robot: int, secret: bool) -> None:
+        self.m = model
+        self.robot = robot
+        self.paired = secret
+        self.initial_mode = secret and model.problem.hide == "initial"
+        n, M = model.n, model.M
+        self.M = M
+        self.index = _PairIndex(n, secret)
+        self.V = np.zeros(0, dtype=model.dtype)
+        self.layer = 0
+        self.log: list[tuple[np.ndarray, np.ndarray]] = []  # per sub-step k>=1: (states, old costs)
+        self.changed: list[np.ndarray] = []  # per sub-step: states whose cost fell
+        s = model.problem.starts[robot]
+        if not secret:
+            starts = np.array([s], dtype=np.int64)
+        elif self.initial_mode:
+            others = np.delete(np.arange(n, dtype=np.int64), s)
+            starts = s * n + others
+        else:
+            starts = np.array([s * n + s], dtype=np.int64)
+        self.start_codes = starts
+        self.start_states = self.index.get_or_add(starts) * M  # mask 0: M_0 is not counted
+        self._grow(len(self.index))
+        self.V[self.start_states] = 0
+        self.states_seen = len(starts)
+
+    # layer 0 costs are kept apart: at sub-step 1 even "staying" changes the mask (and may be banned)
+    def _grow(self, pairs: int) -> None:
+        need = pairs * self.M
+        if need > len(self.V):
+            cap = max(need, 2 * len(self.V), 1024)
+            V = np.full(cap, self.m.inf, dtype=self.m.dtype)
+            V[: len(self.V)] = self.V
+            self.V = V
+
+    def real_twin(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        codes = self.index.codes[pairs]
+        if self.paired:
+            return codes // self.m.n, codes % self.m.n
+        return codes, codes
+
+    # -- one sub-step --------------------------------------------------------------------
+    def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Successor (source state, target code, real move cost, real target cell) for sub-step k.
+
+        Waiting is implicit (a layer starts as a copy of the last one) except at sub-step 1.
+        """
+        model, M = self.m, self.M
+        kind = "u" if k % 2 == 1 else "o"
+        pairs = states // M
+        r, t = self.real_twin(pairs)
+        rptr, rdst, rw, rlab, _ = model.real_moves[kind]
+        srcs, codes, costs, cells = [], [], [], []
+        n = model.n
+        if k == 1:  # explicit waits out of the start states, banned on a forbidden cell
+            ok = ~model.forbidden[r]
+            srcs.append(np.flatnonzero(ok))
+            codes.append(self.index.codes[pairs[ok]])
+            costs.append(np.zeros(int(ok.sum()), dtype=model.dtype))
+            cells.append(r[ok])
+        # real moves
+        cnt = rptr[r + 1] - rptr[r]
+        own, rank = _expand(cnt)
+        e = rptr[r[own]] + rank
+        if not self.paired:
+            srcs.append(own)
+            codes.append(rdst[e])
+            costs.append(rw[e])
+            cells.append(rdst[e])
+        elif kind == "u":
+            tptr, tdst = model.moves["u"][0], model.moves["u"][1]
+            # real moves, twin waits
+            srcs.append(own)
+            codes.append(rdst[e] * n + t[own])
+            costs.append(rw[e])
+            cells.append(rdst[e])
+            # twin moves, real waits (not out of a forbidden start at sub-step 1)
+            tc = tptr[t + 1] - tptr[t]
+            if k == 1:
+                tc = np.where(model.forbidden[r], 0, tc)
+            town, trank = _expand(tc)
+            te = tptr[t[town]] + trank
+            srcs.append(town)
+            codes.append(r[town] * n + tdst[te])
+            costs.append(np.zeros(len(town), dtype=model.dtype))
+            cells.append(r[town])
+            # both move
+            tc2 = tptr[t[own] + 1] - tptr[t[own]]
+            o2, rank2 = _expand(tc2)
+            te2 = tptr[t[own][o2]] + rank2
+            srcs.append(own[o2])
+            codes.append(rdst[e[o2]] * n + tdst[te2])
+            costs.append(rw[e[o2]])
+            cells.append(rdst[e[o2]])
+        else:  # observable sub-step: both move, with the same label
+            keys, kdst, _ = model.by_label
+            L = max(model.n_labels, 1)
+            q = t[own] * L + rlab[e]
+            lo = np.searchsorted(keys, q, "left")
+            hi = np.searchsorted(keys, q, "right")
+            o2, rank2 = _expand(hi - lo)
+            srcs.append(own[o2])
+            codes.append(rdst[e[o2]] * n + kdst[lo[o2] + rank2])
+            costs.append(rw[e[o2]])
+            cells.append(rdst[e[o2]])
+        src = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
+        return (
+            src,
+            np.concatenate(codes) if codes else src,
+            np.concatenate(costs) if costs else np.zeros(0, dtype=model.dtype),
+            np.concatenate(cells) if cells else src,
+        )
+
+    def step(self) -> int:
+        """Advance one sub-step; returns how many states got cheaper."""
+        k = self.layer + 1
+        M = self.M
+        if k == 1:
+            frontier = self.start_states
+        elif k == 2:
+            frontier = self.changed[0]
+        else:
+            frontier = np.union1d(self.changed[-1], self.changed[-2])
+        V = self.V
+        if len(frontier):
+            fpairs, fmask = frontier // M, frontier % M
+            vals0 = V[frontier]
+            src, codes, cost, cells = self._edges(frontier, k)
+            tp = self.index.get_or_add(codes)
+            self._grow(len(self.index))
+            if k == 1:  # layer 0 lives in V too: take it out before writing layer 1
+                V = self.V
+                V[self.start_states] = self.m.inf
+            V = self.V
+            tgt = tp * M + (fmask[src] | self.m.vbits[cells])
+            vals = vals0[src] + cost
+            old = V[tgt]
+            np.minimum.at(V, tgt, vals)
+            new = V[tgt]
+            fell = new < old
+            ct, co = tgt[fell], old[fell]
+            ct, first = np.unique(ct, return_index=True)
+            co = co[first]
+            del fpairs
+        else:
+            ct = np.zeros(0, dtype=np.int64)
+            co = np.zeros(0, dtype=self.m.dtype)
+        if k == 1:
+            # Undoing sub-step 1 must clear what it reached and restore the start states (cost 0),
+            # also those reached again at sub-step 1 (their start value wins).
+            back = np.full(len(ct), self.m.inf, dtype=self.m.dtype)
+            keep = ~np.isin(ct, self.start_states)
+            self.log.append((np.concatenate([ct[keep], self.start_states]),
+                             np.concatenate([back[keep], np.zeros(len(self.start_states), dtype=self.m.dtype)])))
+        else:
+            self.log.append((ct, co))
+        self.changed.append(ct)
+        self.layer = k
+        self.states_seen += len(ct)
+        return len(ct)
+
+    def advance(self, layers: int) -> None:
+        while self.layer < layers:
+            self.step()
+
+    @property
+    def stationary(self) -> bool:
+        """True when no cost fell in the last two sub-steps: every later layer equals this one."""
+        return self.layer >= 3 and len(self.changed[-1]) == 0 and len(self.changed[-2]) == 0
+
+    # -- tables and paths ----------------------------------------------------------------
+    def costs_at(self, layer: int) -> np.ndarray:
+        """The cost array at an earlier ``layer`` (a copy)."""
+        V = self.V.copy()
+        for k in range(self.layer, layer, -1):
+            ct, co = self.log[k - 1]
+            V[ct] = co
+        return V
+
+    def table(self, layer: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, state) per ``vmask | fmask << a`` at ``layer`` (default: the current one).
+
+        Only end states that satisfy the secrecy condition count: twin final cell different
+        (``hide: final``) or equal (``hide: initial``) to the real one.
+        """
+        model, M = self.m, self.M
+        V = self.V if layer is None or layer == self.layer else self.costs_at(layer)
+        P = len(self.index)
+        live = np.flatnonzero(V[: P * M] < model.inf)
+        pairs, masks = live // M, live % M
+        r, t = self.real_twin(pairs)
+        if self.paired:
+            ok = (r == t) if self.initial_mode else (r != t)
+            live, masks, r = live[ok], masks[ok], r[ok]
+        ent = masks | (model.fbits[r] << model.a)
+        size = 1 << (model.a + model.b)
+        cost = np.full(size, model.inf)
+        vals = V[live].astype(float)
+        np.minimum.at(cost, ent, vals)
+        state = np.full(size, -1, dtype=np.int64)
+        hit = vals == cost[ent]
+        state[ent[hit]] = live[hit]
+        return cost, state
+
+    def path(self, layer: int, state: int) -> tuple[list[int], list[int] | None]:
+        """Real path and twin path (secret robots) of 2*layer... cells ending in ``state`` at ``layer``."""
+        M, n = self.M, self.m.n
+        V = self.costs_at(layer)
+        real, twin = [], []
+        x = int(state)
+        for k in range(layer, 0, -1):
+            v = V[x]
+            pair, mask = divmod(x, M)
+            code = int(self.index.codes[pair])
+            r, t = (divmod(code, n) if self.paired else (code, code))
+            real.append(r)
+            twin.append(t)
+            ct, co = self.log[k - 1]
+            V[ct] = co
+            x = self._predecessor(V, k, r, t, mask, v)
+        code = int(self.index.codes[x // M])
+        r, t = (divmod(code, n) if self.paired else (code, code))
+        real.append(r)
+        twin.append(t)
+        real.reverse()
+        twin.reverse()
+        return real, (twin if self.paired else None)
+
+    def _predecessor(self, V: np.ndarray, k: int, r: int, t: int, mask: int, v: float) -> int:
+        """A state at layer k-1 from which sub-step k reaches (r, t, mask) at cost exactly v."""
+        model, M, n = self.m, self.M, self.m.n
+        kind = "u" if k % 2 == 1 else "o"
+        net = model.problem.net
+        vb = int(model.vbits[r])
+        if mask & vb != vb:
+            raise AssertionError("inconsistent mask")
+        base = mask & ~vb
+        extra = [s for s in range(vb + 1) if s & vb == s and s & mask == s]
+        pre_masks = [base | s for s in extra]
+        if k == 1:
+            pre_masks = [0]
+
+        def moves_into(c: int, real: bool) -> list[tuple[int, float, int]]:
+            out = [(c, 0.0, -2)]
+            for tt in np.flatnonzero(net.dst == c):
+                lab = int(net.label_id[tt])
+                if (lab < 0) != (kind == "u"):
+                    continue
+                if real and model.forbidden[c]:
+                    continue
+                out.append((int(net.src[tt]), float(model.problem.weights[tt]), lab))
+            return out
+
+        rpre = moves_into(r, True)
+        tpre = moves_into(t, False) if self.paired else [(t, 0.0, -2)]
+        for rc, w, rl in rpre:
+            for tc, _, tl in tpre:
+                if self.paired:
+                    if kind == "o" and rl != tl:
+                        continue
+                    if k == 1 and model.forbidden[rc] and rc == r:
+                        continue
+                else:
+                    tc = rc
+                    if k == 1 and rl == -2 and model.forbidden[rc]:
+                        continue
+                code = rc * n + tc if self.paired else rc
+                p = self.index.find(code)
+                if p < 0:
+                    continue
+                for pm in pre_masks:
+                    y = p * M + pm
+                    if V[y] >= model.inf:
+                        continue
+                    if rl == -2:
+                        if V[y] == v:
+                            return y
+                    elif model.dtype(V[y] + model.dtype(w)) == v:
+                        return y
+        raise AssertionError(f"no predecessor at sub-step {k}")
+
+
+# -- combining robots ---------------------------------------------------------------------
+def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[float, list[int]]:
+    """Cheapest choice of one table entry per robot whose union satisfies ``truth``.
+
+    ``tables[j][e]`` is robot j's least cost for entry (atom set) e. Returns
+    (cost, entries); cost is ``inf`` when no choice satisfies the task.
+
+    >>> t = [np.array([0.0, 3.0, np.inf, 5.0]), np.array([0.0, np.inf, 1.0, np.inf])]
+    >>> combine(t, np.array([False, False, False, True]), np.inf)
+    (4.0, [1, 2])
+    """
+    size = len(truth)
+    D = np.full(size, np.inf)
+    D[0] = 0.0
+    x = np.arange(size)
+    choices = []
+    for T in tables:
+        T = np.where(np.asarray(T) < inf, T, np.inf)
+        ent = np.flatnonzero(np.isfinite(T))
+        reach = np.flatnonzero(np.isfinite(D))
+        best = np.full(size, np.inf)
+        for e in ent:
+            np.minimum.at(best, reach | e, D[reach] + T[e])
+        choice = np.full(size, -1, dtype=np.int64)
+        for e in ent:
+            y = reach | e
+            eq = D[reach] + T[e] == best[y]
+            choice[y[eq]] = reach[eq] * size + e
+        choices.append(choice)
+        D = best
+    del x
+    good = np.flatnonzero(truth & np.isfinite(D))
+    if not len(good):
+        return np.inf, []
+    y = int(good[np.argmin(D[good])])
+    cost = float(D[y])
+    entries = []
+    for choice in reversed(choices):
+        c = int(choice[y])
+        y, e = divmod(c, size)
+        entries.append(e)
+    entries.reverse()
+    return cost, entries
+
+
+# -- size estimate for engine auto -------------------------------------------------------
+#: ``engine: auto`` uses search up to this many estimated states.
+AUTO_STATE_LIMIT = 30_000_000
+
+
+def estimate_states(problem: Problem) -> int:
+    """A rough upper estimate of the states the search engine would touch.
+
+    A secret robot and its twin must be in cells entered with the same label
+    after every observable move, so its pairs are about the sum over labels
+    of (cells entered with that label) squared, plus the pairs in which one
+    of the two is in an unobservable cell. Each pair carries up to 2**a visit
+    masks.
+
+    >>> from opaqueplan.examples import paper_problem
+    >>> estimate_states(paper_problem(secret=("r1",)))
+    1936
+    """
+    from ..spec import atoms
+
+    net = problem.net
+    n = net.n_places
+    a = len({x for x in atoms(problem.task) if x.kind == "visit"})
+    M = 1 << min(a, 40)
+    into = np.full(n, -1, dtype=np.int64)
+    into[net.dst] = net.label_id
+    consistent = bool(np.all(net.label_id == into[net.dst]))
+    if consistent:
+        labels = into[into >= 0]
+        pairs = int((np.bincount(labels) ** 2).sum()) if len(labels) else 0
+        pairs += 2 * int((into < 0).sum()) * n + n
+        pairs = min(pairs, n * n)
+    else:
+        pairs = n * n
+    plain = len({s for j, s in enumerate(problem.starts) if j not in problem.secret_index})
+    return M * (plain * n + len(problem.secret) * pairs)
+
+
+def fits(problem: Problem) -> bool:
+    """True when the search engine suits ``problem`` (few atoms, a state space that fits in memory)."""
+    from ..spec import atoms
+
+    if len(atoms(problem.task)) > MAX_ATOMS:
+        return False
+    return estimate_states(problem) <= AUTO_STATE_LIMIT
+
+
+# -- the engine ---------------------------------------------------------------------------
+class Solver:
+    """The per-robot programs of a problem, advanced on demand (any horizon, in order)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self.model = compile_problem(problem)
+        secret = set(problem.secret_index)
+        self.dps: list[RobotDP] = []
+        shared: dict[int, RobotDP] = {}
+        for j, s in enumerate(problem.starts):
+            if j in secret:
+                self.dps.append(RobotDP(self.model, j, True))
+            else:  # identical robots with the same start share one program
+                if s not in shared:
+                    shared[s] = RobotDP(self.model, j, False)
+                self.dps.append(shared[s])
+
+    def unique_dps(self) -> list[RobotDP]:
+        return list({id(d): d for d in self.dps}.values())
+
+    def advance(self, h: int) -> None:
+        for d in self.unique_dps():
+            d.advance(2 * h)
+
+    @property
+    def stationary(self) -> bool:
+        return all(d.stationary for d in self.unique_dps())
+
+    def tables(self, h: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        self.advance(h)
+        cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        out = []
+        for d in self.dps:
+            if id(d) not in cache:
+                cache[id(d)] = d.table(2 * h)
+            out.append(cache[id(d)])
+        return out
+
+    def optimum(self, h: int) -> tuple[float, list[int], list[tuple[np.ndarray, np.ndarray]]]:
+        tabs = self.tables(h)
+        cost, entries = combine([t[0] for t in tabs], self.model.truth, self.model.inf)
+        return cost, entries, tabs
+
+    def plan(self, h: int, entries: list[int], tabs) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
+        paths, twins = [], {}
+        for j, (d, e) in enumerate(zip(self.dps, entries)):
+            state = int(tabs[j][1][e])
+            real, twin = d.path(2 * h, state)
+            paths.append(tuple(real))
+            if twin is not None:
+                twins[j] = tuple(twin)
+        return tuple(paths), twins
+
+    def n_states(self) -> int:
+        return sum(d.states_seen for d in self.unique_dps())
+
+
+class SearchEngine:
+    """Exact dynamic programming over reachable (cell, twin cell, visit atoms) states."""
+
+    name = "search"
+
+    def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        if problem.horizon is None:
+            return self.solve_auto(problem, options)
+        t0 = time.perf_counter()
+        solver = Solver(problem)
+        build = time.perf_counter() - t0
+        h = problem.horizon
+        cost, entries, tabs = solver.optimum(h)
+        if not np.isfinite(cost):
+            from ..explain import explain
+
+            solve_time = time.perf_counter() - t0 - build
+            reasons = explain(problem, h, solver=solver)
+            stats = SolveStats(engine=self.name, build_time=build, solve_time=solve_time, states=solver.n_states())
+            return EngineResult("infeasible", h, None, {}, None, stats, reasons)
+        paths, twins = solver.plan(h, entries, tabs)
+        stats = SolveStats(
+            engine=self.name, build_time=build, solve_time=time.perf_counter() - t0 - build,
+            bound=cost, gap=0.0, states=solver.n_states(),
+        )
+        return EngineResult("optimal", h, paths, twins, cost, stats)
+
+    def solve_auto(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        from ..horizon import search_auto_horizon
+
+        return search_auto_horizon(problem, options, self.name)
