@@ -108,10 +108,14 @@ def explain(
         from .spec import atoms
 
         if truth_vector(problem.task, atoms(problem.task)).any():
-            regions = sorted({r for a in atoms(problem.task) if a.kind == "visit" for r in [a.region]
-                              if problem.regions[r] <= problem.forbidden})
-            return (f"the task {problem.task} can only hold if a robot enters a forbidden region"
-                    + (f" ({_names(regions)})" if regions else ""),)
+            banned = _forbidden_regions(problem)
+            dead = sorted({a.region for a in atoms(problem.task) if a.kind == "visit"
+                           and a.region not in banned and problem.regions[a.region] <= problem.forbidden})
+            where = f"the forbidden region{'s' if len(banned) > 1 else ''} {_names(banned)}"
+            if dead:
+                return (f"the task {problem.task} can only hold if a robot visits {_names(dead)}, "
+                        f"which lies in {where}",)
+            return (f"the task {problem.task} can only hold if a robot enters {where}",)
         return (f"the task {problem.task} is false whatever the robots do",)
 
     # 2. atoms out of reach
