@@ -34,6 +34,8 @@ from .plot import (
     check_format,
     figure_size,
     lane_points,
+    lanes,
+    line_sizes,
     region_styles,
     robot_colour,
     write_atomic,
@@ -130,9 +132,9 @@ def save_animation(
 
     index = {r: i for i, r in enumerate(problem.robots)}
     robots = [(r, index[r.name], [ws.index[c] for c in r.path]) for r in plan.robots]
-    lane = 0.0 if compact else 0.07
-    lw = 3.0 if scale <= 12 else (2.0 if scale <= 40 else 1.3)
-    ms = 13 if scale <= 12 else (8 if scale <= 40 else 6)
+    lane, twin_lane = lanes(scale)
+    lw, ms = line_sizes(scale)
+    ms *= 1.2
     artists: list[dict[str, Any]] = []
     for r, j, p in robots:
         colour = robot_colour(j)
@@ -177,7 +179,7 @@ def save_animation(
             if "label" in a:
                 a["label"].set_position((pos[0] + 0.18, pos[1] - 0.18))
             if "twin_path" in a:
-                ttr = _trail(cv, a["twin_path"], tau, 2.6 * lane)
+                ttr = _trail(cv, a["twin_path"], tau, twin_lane)
                 a["twin_trail"].set_data(ttr[:, 0], ttr[:, 1])
                 tpos = _position(cv, a["twin_path"], tau)
                 a["twin_dot"].set_data([tpos[0]], [tpos[1]])

@@ -263,6 +263,17 @@ def lane_points(pts: np.ndarray, lane: float) -> np.ndarray:
     return np.array(out)
 
 
+def line_sizes(scale: float) -> tuple[float, float]:
+    """Line width and marker size (points) for a map whose longest side is ``scale`` cells."""
+    return (3.0, 11.0) if scale <= 12 else ((2.0, 8.0) if scale <= 40 else (1.8, 8.0))
+
+
+def lanes(scale: float) -> tuple[float, float]:
+    """Lane offsets (in cells) of robots and twins: wider, relative to the cell, on larger maps
+    where a cell is only a few pixels across."""
+    return (0.07, 0.18) if scale <= 12 else (0.14, 0.34)
+
+
 def _draw_path(cv: Canvas, cells: Sequence[int], colour: str, lane: float, dashed: bool, lw: float,
                arrows: bool) -> None:
     from matplotlib.patches import FancyArrowPatch
@@ -311,9 +322,8 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
     cv = Canvas(problem, ax, compact)
     styles = region_styles(problem)
     _draw_cells(cv, styles, show_names and ws.coords is not None)
-    lw = 3.0 if scale <= 12 else (2.0 if scale <= 40 else 1.3)
-    marker = 11 if scale <= 12 else (8 if scale <= 40 else 6)
-    lane = 0.0 if compact else 0.07  # twins drive on an outer lane, see lane_points
+    lw, marker = line_sizes(scale)
+    lane, twin_lane = lanes(scale)
     robots = plan.robots if plan is not None else ()
     index = {r: i for i, r in enumerate(problem.robots)}
     for r in robots:
@@ -323,7 +333,7 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         _draw_path(cv, path, colour, lane, False, lw, True)
         if r.twin is not None:
             tpath = [ws.index[c] for c in r.twin.path]
-            _draw_path(cv, tpath, colour, 2.6 * lane if lane else 0.0, True, lw * 0.85, True)
+            _draw_path(cv, tpath, colour, twin_lane, True, lw * 0.85, True)
             if plan is not None and plan.hide == "initial":
                 p0 = cv.point(tpath[0])
                 ax.plot(*p0, marker="o", ms=marker * 0.8, mfc="white", mec=colour, mew=2, zorder=7)
@@ -343,7 +353,9 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         for j, s in enumerate(problem.starts):
             ax.plot(*cv.point(s), marker="o", ms=marker, mfc=robot_colour(j), mec="white", mew=1.5, zorder=8)
     if ws.coords is not None and ws.rows is not None:
-        ax.set_xlabel("x (column)")
+        geometry = ws.metadata.get("geometry")
+        unit = f" of {geometry.cell_size:g} m cells" if geometry is not None else ""
+        ax.set_xlabel(f"x (column{unit})")
         ax.set_ylabel("y (row)")
     else:
         ax.set_axis_off()
@@ -391,7 +403,7 @@ def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: fl
     ws = problem.workspace
     wide = ws.rows is not None and ws.cols is not None and ws.cols / ws.rows > 1.6
     if wide:
-        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=min(4, len(handles)),
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=min(4, len(handles)),
                   fontsize=8, frameon=False)
     else:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)

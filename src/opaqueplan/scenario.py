@@ -76,7 +76,7 @@ class ObservationSpec(_Strict):
     zones: dict[str, list[CellRef]] | None = None
     per_cell: dict[str, str] | None = None
     per_transition: dict[str, str | None] | None = None
-    unobservable: list[CellRef] = []
+    unobservable: list[RegionItem] = []
 
 
 class ScenRobots(_Strict):
@@ -233,7 +233,11 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
         kind = labels
     if kind not in KINDS:
         raise ScenarioError(f"observation.labels: unknown label model {kind!r} (use one of {', '.join(KINDS)})")
-    unobs = frozenset(ws.resolve(c, key="observation.unobservable") for c in spec.unobservable)
+    unobs = frozenset(
+        ws.resolve(c, key="observation.unobservable")
+        for i, item in enumerate(spec.unobservable)
+        for c in _area_cells(ws, item, f"observation.unobservable[{i}]")
+    )
     key = f"observation.{kind}"
     if kind in ("zones", "per_cell", "per_transition") and not isinstance(extra.get(kind), dict):
         raise ScenarioError(f"{key}: the {kind!r} model needs a mapping, got {extra.get(kind)!r}")
