@@ -80,6 +80,7 @@ class Model:
     )
     by_label: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     n_labels: int = 0
+    label_range: tuple[np.ndarray, np.ndarray] | None = None  # dense (first, count) per source * L + label
 
     @property
     def a(self) -> int:
@@ -149,6 +150,11 @@ def compile_problem(problem: Problem) -> Model:
     key = src[obs] * max(L, 1) + lab[obs]
     korder = np.argsort(key, kind="stable")
     model.by_label = (key[korder], dst[obs][korder], np.flatnonzero(obs)[korder])
+    if n * max(L, 1) <= 1 << 23:  # a dense table beats a binary search per query
+        skeys = key[korder]
+        first = np.searchsorted(skeys, np.arange(n * max(L, 1)), "left")
+        count = np.searchsorted(skeys, np.arange(n * max(L, 1)), "right") - first
+        model.label_range = (first, count)
     return model
 
 
@@ -229,7 +235,7 @@ class _PairIndex:
             idx = self.pos[codes]
             miss = idx < 0
             if miss.any():
-                new = np.unique(codes[miss])
+                new = _sorted_unique(codes[miss])
                 self.pos[new] = np.arange(len(self.codes), len(self.codes) + len(new))
                 self.codes = np.concatenate([self.codes, new])
                 idx = self.pos[codes]
@@ -253,6 +259,17 @@ class _PairIndex:
             return int(self.pos[code])
         at = int(np.searchsorted(self.keys, code))
         return int(self.vals[at]) if at < len(self.keys) and self.keys[at] == code else -1
+
+
+def _sorted_unique(a: np.ndarray) -> np.ndarray:
+    """``np.unique`` for integer arrays, by sorting (faster than hashing on small arrays)."""
+    if len(a) < 2:
+        return a.copy()
+    s = np.sort(a)
+    keep = np.empty(len(s), dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
 
 
 def _expand(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -307,6 +324,19 @@ class RobotDP:
             V = np.full(cap, self.m.inf, dtype=self.m.dtype)
             V[: len(self.V)] = self.V
             self.V = V
+            self._mark = np.zeros(cap, dtype=bool)
+            self._scratch = np.zeros(cap, dtype=self.m.dtype)
+
+    def _unique(self, idx: np.ndarray) -> np.ndarray:
+        """Sorted distinct state indices: a sort for few, a scan of a marker array for many."""
+        limit = len(self.index) * self.M
+        if len(idx) * 32 < limit:
+            return _sorted_unique(idx)
+        mark = self._mark
+        mark[idx] = True
+        out = np.flatnonzero(mark[:limit])
+        mark[out] = False
+        return out
 
     def real_twin(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         codes = self.index.codes[pairs]
@@ -371,9 +401,12 @@ class RobotDP:
             keys, kdst, _ = model.by_label
             L = max(model.n_labels, 1)
             q = t[own] * L + rlab[e]
-            lo = np.searchsorted(keys, q, "left")
-            hi = np.searchsorted(keys, q, "right")
-            o2, rank2 = _expand(hi - lo)
+            if model.label_range is not None:
+                lo, cnt2 = model.label_range[0][q], model.label_range[1][q]
+            else:
+                lo = np.searchsorted(keys, q, "left")
+                cnt2 = np.searchsorted(keys, q, "right") - lo
+            o2, rank2 = _expand(cnt2)
             srcs.append(own[o2])
             codes.append(rdst[e[o2]] * n + kdst[lo[o2] + rank2])
             costs.append(rw[e[o2]])
@@ -395,7 +428,7 @@ class RobotDP:
         elif k == 2:
             frontier = self.changed[0]
         else:
-            frontier = np.union1d(self.changed[-1], self.changed[-2])
+            frontier = self._unique(np.concatenate([self.changed[-1], self.changed[-2]]))
         V = self.V
         if len(frontier):
             fpairs, fmask = frontier // M, frontier % M
@@ -414,8 +447,10 @@ class RobotDP:
             new = V[tgt]
             fell = new < old
             ct, co = tgt[fell], old[fell]
-            ct, first = np.unique(ct, return_index=True)
-            co = co[first]
+            # duplicates of a target share the value gathered before the scatter: any one will do
+            self._scratch[ct] = co
+            ct = self._unique(ct)
+            co = self._scratch[ct]
             del fpairs
         else:
             ct = np.zeros(0, dtype=np.int64)

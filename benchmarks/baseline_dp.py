@@ -1,0 +1,155 @@
+"""A straightforward pure-Python dynamic program, the yardstick of the search engine's speed.
+
+Same decomposition and the same states as ``engine: search`` -- per robot,
+layer by layer over sub-steps, a dict from ``(cell, twin cell, visit atoms
+met)`` to the least cost, then a dict over (visit atoms, final atoms) to
+combine robots -- written the plain way: every state of every layer is
+expanded, with Python dicts and tuples, no numpy and no frontier. It
+rebuilds the paths from parent pointers and the library's verifier checks
+them, so its cost is a real, independent answer.
+
+Usage::
+
+    python benchmarks/baseline_dp.py SCENARIO.yaml      # prints "cost C horizon H states S"
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from opaqueplan.plan import Plan
+from opaqueplan.problem import Problem
+from opaqueplan.scenario import load
+from opaqueplan.spec import atoms, evaluate
+from opaqueplan.verify import verify
+
+
+def robot_table(problem: Problem, j: int, vbits: list[int], fbits: list[int]):
+    """Least cost per (visit mask, final mask) for robot j, with the end state of each."""
+    net = problem.net
+    h = problem.horizon
+    n = net.n_places
+    forbidden = problem.forbidden
+    secret = j in problem.secret_index
+    initial = secret and problem.hide == "initial"
+    # moves[kind][cell] = [(dst, weight, label)], kind 0 = unobservable (odd), 1 = observable (even)
+    moves: list[list[list[tuple[int, float, int]]]] = [[[] for _ in range(n)] for _ in range(2)]
+    for t in range(net.n_transitions):
+        lab = int(net.label_id[t])
+        moves[1 if lab >= 0 else 0][int(net.src[t])].append((int(net.dst[t]), float(problem.weights[t]), lab))
+    s = problem.starts[j]
+    if not secret:
+        layer = {(s, -1, 0): 0.0}
+    elif initial:
+        layer = {(s, c, 0): 0.0 for c in range(n) if c != s}
+    else:
+        layer = {(s, s, 0): 0.0}
+    parents: list[dict] = []
+    states = len(layer)
+    for k in range(1, 2 * h + 1):
+        kind = 0 if k % 2 == 1 else 1
+        new: dict[tuple[int, int, int], float] = {}
+        par: dict[tuple[int, int, int], tuple[int, int, int]] = {}
+        for (c, t, m), v in layer.items():
+            real = [(c, 0.0, -2)] + [mv for mv in moves[kind][c] if mv[0] not in forbidden]
+            twin = [(t, 0.0, -2)] + moves[kind][t] if secret else [(-1, 0.0, -2)]
+            for d, w, lab in real:
+                if d in forbidden:
+                    continue
+                m2 = m | vbits[d]
+                for e, _, lab2 in twin:
+                    if secret and kind == 1 and lab != lab2:
+                        continue
+                    key = (d, e, m2)
+                    nv = v + w
+                    if nv < new.get(key, float("inf")):
+                        new[key] = nv
+                        par[key] = (c, t, m)
+        parents.append(par)
+        layer = new
+        states += len(layer)
+    table: dict[tuple[int, int], tuple[float, tuple[int, int, int]]] = {}
+    for (c, t, m), v in layer.items():
+        if secret and (c == t if not initial else c != t):
+            continue
+        key = (m, fbits[c])
+        if key not in table or v < table[key][0]:
+            table[key] = (v, (c, t, m))
+    return table, parents, states
+
+
+def path_of(parents: list[dict], end: tuple[int, int, int]) -> tuple[list[int], list[int]]:
+    real, twin = [end[0]], [end[1]]
+    x = end
+    for par in reversed(parents):
+        x = par[x]
+        real.append(x[0])
+        twin.append(x[1])
+    return real[::-1], twin[::-1]
+
+
+def solve(problem: Problem) -> tuple[float | None, Plan | None, int]:
+    order = atoms(problem.task)
+    vis = [a for a in order if a.kind == "visit"]
+    fin = [a for a in order if a.kind == "final"]
+    n = problem.net.n_places
+    vbits, fbits = [0] * n, [0] * n
+    for i, a in enumerate(vis):
+        for c in problem.regions[a.region]:
+            vbits[c] |= 1 << i
+    for i, a in enumerate(fin):
+        for c in problem.regions[a.region]:
+            fbits[c] |= 1 << i
+    tables, parents, states = [], [], 0
+    for j in range(problem.n_robots):
+        table, par, st = robot_table(problem, j, vbits, fbits)
+        tables.append(table)
+        parents.append(par)
+        states += st
+    # combine: dict over (visit mask, final mask) reached by the robots so far
+    combo: dict[tuple[int, int], tuple[float, list]] = {(0, 0): (0.0, [])}
+    for table in tables:
+        nxt: dict[tuple[int, int], tuple[float, list]] = {}
+        for (vm, fm), (v, picks) in combo.items():
+            for (m, f), (w, end) in table.items():
+                key = (vm | m, fm | f)
+                if key not in nxt or v + w < nxt[key][0]:
+                    nxt[key] = (v + w, picks + [end])
+        combo = nxt
+    best = None
+    for (vm, fm), (v, picks) in combo.items():
+        held_v = {a.region for i, a in enumerate(vis) if vm >> i & 1}
+        held_f = {a.region for i, a in enumerate(fin) if fm >> i & 1}
+        if evaluate(problem.task, held_v, held_f) and (best is None or v < best[0]):
+            best = (v, picks)
+    if best is None:
+        return None, None, states
+    paths, twins = [], {}
+    for j, end in enumerate(best[1]):
+        real, twin = path_of(parents[j], end)
+        paths.append(real)
+        if j in problem.secret_index:
+            twins[j] = twin
+    plan = Plan.from_paths(problem, problem.horizon, paths, twins, status="optimal", engine="baseline")
+    return best[0], plan, states
+
+
+def main(argv: list[str]) -> int:
+    problem = load(argv[0])
+    t0 = time.perf_counter()
+    cost, plan, states = solve(problem)
+    elapsed = time.perf_counter() - t0
+    if plan is None:
+        print(f"infeasible states {states} time {elapsed:.3f}")
+        return 1
+    report = verify(problem, plan)
+    if not report.ok:
+        print(f"baseline plan rejected: {report.errors[0]}")
+        return 4
+    print(f"cost {cost:g} horizon {problem.horizon} states {states} time {elapsed:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
