@@ -9,11 +9,17 @@ the first h where one of these holds:
 * **lower bound reached**: ``c(h)`` equals the optimum of the relaxation
   without secrecy and without horizon (each robot's shortest paths to
   every atom set), which no horizon can beat;
-* **stationary**: no robot's state cost fell in the last two sub-steps.
-  The dynamics repeat with period two sub-steps and waiting is free, so the
-  costs of every state -- hence every table and ``c(h')`` for all h' >= h --
-  stay as they are: no larger horizon can help (and if there is still no
-  plan, there is none at any horizon);
+* **no later improvement possible**: a state's cost can only fall through
+  edges out of the *frontier* (the states whose cost fell in the last two
+  sub-steps; the dynamics repeat every two sub-steps and waiting is free),
+  so every cost set later is at least the frontier's least cost -- and its
+  visit atoms contain the frontier state's. Each robot's table at any
+  later horizon is therefore bounded below by ``min(table now, least
+  frontier cost over states with a sub-mask)``; when the combination of
+  these bounds is not below ``c(h)``, no larger horizon costs less (and if
+  it is infinite, there is no plan at any horizon). An empty frontier
+  (every cost stationary) is the special case where the bound is the
+  table itself;
 * the limit ``max_horizon`` (default 64) is reached; the plan then says so.
 
 The plan reports the smallest h at which the final cost was first reached.
@@ -59,7 +65,7 @@ def relaxed_bound(solver) -> float:
 
 def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
     """Solve ``problem`` (horizon None) with the search engine over all horizons; see the module doc."""
-    from .engines.search import Solver
+    from .engines.search import Solver, combine
     from .explain import explain
 
     t0 = time.perf_counter()
@@ -78,8 +84,12 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         if best is not None and best[0] <= bound + 1e-9:
             why = f"cost {best[0]:g} equals the lower bound without secrecy and horizon"
             break
-        if solver.stationary:
-            why = f"no state cost can fall after horizon {h}"
+        later, _ = combine([d.future_bound() for d in solver.dps], solver.model.truth, np.inf)
+        if best is None and not np.isfinite(later):
+            why = f"no plan can appear after horizon {h}"
+            break
+        if best is not None and later >= best[0] - 1e-9:
+            why = f"no larger horizon can cost less than {later:g}"
             break
     else:
         why = f"stopped at max_horizon {limit}; a larger horizon might cost less"
@@ -87,8 +97,7 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
     if best is None:
         h_used = h
         reasons = explain(problem, h, solver=solver, max_horizon=limit)
-        if solver.stationary:
-            reasons = tuple(r for r in reasons) or ("no horizon gives a plan",)
+        reasons = reasons or ("no horizon gives a plan",)
         stats = SolveStats(engine=name, build_time=build, solve_time=elapsed, states=solver.n_states(),
                            notes=(f"horizon auto: scanned 1..{h}; {why}",))
         return EngineResult("infeasible", h_used, None, {}, None, stats, reasons)

@@ -225,7 +225,16 @@ class _PairIndex:
         else:
             self.keys = np.zeros(0, dtype=np.int64)
             self.vals = np.zeros(0, dtype=np.int64)
+        self.paired = paired
         self.codes = np.zeros(0, dtype=np.int64)
+        self.real = np.zeros(0, dtype=np.int64)  # real cell of each pair
+        self.twin = np.zeros(0, dtype=np.int64)  # twin cell of each pair (the real one if not paired)
+
+    def _added(self, new: np.ndarray) -> None:
+        self.codes = np.concatenate([self.codes, new])
+        r, t = (new // self.n, new % self.n) if self.paired else (new, new)
+        self.real = np.concatenate([self.real, r])
+        self.twin = np.concatenate([self.twin, t])
 
     def __len__(self) -> int:
         return len(self.codes)
@@ -237,7 +246,7 @@ class _PairIndex:
             if miss.any():
                 new = _sorted_unique(codes[miss])
                 self.pos[new] = np.arange(len(self.codes), len(self.codes) + len(new))
-                self.codes = np.concatenate([self.codes, new])
+                self._added(new)
                 idx = self.pos[codes]
             return idx
         u = np.unique(codes)
@@ -247,7 +256,7 @@ class _PairIndex:
         new = u[~found]
         if len(new):
             ids = np.arange(len(self.codes), len(self.codes) + len(new))
-            self.codes = np.concatenate([self.codes, new])
+            self._added(new)
             keys = np.concatenate([self.keys, new])
             vals = np.concatenate([self.vals, ids])
             o = np.argsort(keys, kind="stable")
@@ -315,6 +324,9 @@ class RobotDP:
         self._grow(len(self.index))
         self.V[self.start_states] = 0
         self.states_seen = len(starts)
+        size = 1 << (model.a + model.b)
+        self.T = np.full(size, model.inf)  # running table at the current layer (from sub-step 1 on)
+        self.T_state = np.full(size, -1, dtype=np.int64)
 
     # layer 0 costs are kept apart: at sub-step 1 even "staying" changes the mask (and may be banned)
     def _grow(self, pairs: int) -> None:
@@ -339,10 +351,42 @@ class RobotDP:
         return out
 
     def real_twin(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        codes = self.index.codes[pairs]
+        return self.index.real[pairs], self.index.twin[pairs]
+
+    def _record(self, states: np.ndarray) -> None:
+        """Fold states whose cost fell into the running table (costs never rise after sub-step 1)."""
+        model, M = self.m, self.M
+        pairs = states // M
+        r, t = self.real_twin(pairs)
         if self.paired:
-            return codes // self.m.n, codes % self.m.n
-        return codes, codes
+            ok = (r == t) if self.initial_mode else (r != t)
+            states, pairs, r = states[ok], pairs[ok], r[ok]
+        ent = (states % M) | (model.fbits[r] << model.a)
+        vals = self.V[states].astype(float)
+        np.minimum.at(self.T, ent, vals)
+        hit = vals == self.T[ent]
+        self.T_state[ent[hit]] = states[hit]
+
+    def future_bound(self) -> np.ndarray:
+        """A lower bound on this robot's table at every later layer.
+
+        Costs set after this layer descend from states in the frontier, so they are at
+        least the frontier's least cost among states whose mask is a subset of the entry's.
+        """
+        model, M = self.m, self.M
+        size = 1 << (model.a + model.b)
+        if self.layer < 2:
+            return np.zeros(size)
+        front = np.concatenate([self.changed[-1], self.changed[-2]])
+        G = np.full(M, np.inf)
+        np.minimum.at(G, front % M, self.V[front].astype(float))
+        for i in range(model.a):  # least over submasks
+            bit = 1 << i
+            withbit = np.flatnonzero(np.arange(M) & bit)
+            G[withbit] = np.minimum(G[withbit], G[withbit ^ bit])
+        now = self.T.copy()
+        now[now >= model.inf] = np.inf
+        return np.minimum(now, G[np.arange(size) & (M - 1)])
 
     # -- one sub-step --------------------------------------------------------------------
     def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -466,6 +510,8 @@ class RobotDP:
             self.log.append((ct, co))
         self.changed.append(ct)
         self.layer = k
+        if len(ct):
+            self._record(ct)
         self.states_seen += len(ct)
         return len(ct)
 
@@ -494,7 +540,9 @@ class RobotDP:
         (``hide: final``) or equal (``hide: initial``) to the real one.
         """
         model, M = self.m, self.M
-        V = self.V if layer is None or layer == self.layer else self.costs_at(layer)
+        if layer is None or layer == self.layer:
+            return self.T.copy(), self.T_state.copy()
+        V = self.costs_at(layer)
         P = len(self.index)
         live = np.flatnonzero(V[: P * M] < model.inf)
         pairs, masks = live // M, live % M
