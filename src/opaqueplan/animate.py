@@ -107,9 +107,9 @@ def save_animation(
     ``inbetween`` frames are drawn between two sub-steps (default: 3 on
     small maps, 1 on large ones, to keep the file small).
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Rectangle
+    from PIL import Image
 
     path = Path(path)
     check_format(path, "--output", (".gif",))
@@ -118,16 +118,17 @@ def save_animation(
     scale = max(ws.rows or 4, ws.cols or 4)
     compact = scale > 24
     if inbetween is None:
-        inbetween = 3 if scale <= 12 else 1
+        inbetween = 2 if scale <= 12 else 1
     w, h = figure_size(problem)
     # Constrained layout keeps the outside legend and the two-line title inside every frame.
-    fig, ax = plt.subplots(figsize=(w, 0.85 * h + 0.5), dpi=dpi, layout="constrained")
+    fig, ax = plt.subplots(figsize=(w + 1.2, 0.85 * h + 0.5), dpi=dpi, layout="constrained")
     cv = Canvas(problem, ax, compact)
     styles = region_styles(problem)
     _draw_cells(cv, styles, scale <= 12 and ws.coords is not None)
     _legend(cv, styles, plan, 8)
     if ws.rows is not None:
-        ax.set_xlabel("x (column)")
+        geometry = ws.metadata.get("geometry")
+        ax.set_xlabel(f"x (column{f' of {geometry.cell_size:g} m cells' if geometry is not None else ''})")
         ax.set_ylabel("y (row)")
 
     index = {r: i for i, r in enumerate(problem.robots)}
@@ -135,41 +136,51 @@ def save_animation(
     lane, twin_lane = lanes(scale)
     lw, ms = line_sizes(scale)
     ms *= 1.2
+    moving_parts: list[Any] = []  # redrawn in every frame over a cached background
+
+    def part(artist: Any) -> Any:
+        artist.set_animated(True)
+        moving_parts.append(artist)
+        return artist
+
     artists: list[dict[str, Any]] = []
     for r, j, p in robots:
         colour = robot_colour(j)
         a: dict[str, Any] = {
-            "trail": ax.plot([], [], color=colour, lw=lw, zorder=4, solid_capstyle="round")[0],
-            "dot": ax.plot([], [], marker="o", ms=ms, mfc=colour, mec="white", mew=1.5, zorder=8)[0],
+            "trail": part(ax.plot([], [], color=colour, lw=lw, zorder=4, solid_capstyle="round")[0]),
+            "dot": part(ax.plot([], [], marker="o", ms=ms, mfc=colour, mec="white", mew=1.5, zorder=8)[0]),
         }
         if r.twin is not None:
-            tp = [ws.index[c] for c in r.twin.path]
-            a["twin_path"] = tp
-            a["twin_trail"] = ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0]
-            a["twin_dot"] = ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2, zorder=7)[0]
+            a["twin_path"] = [ws.index[c] for c in r.twin.path]
+            a["twin_trail"] = part(ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0])
+            a["twin_dot"] = part(ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2,
+                                         zorder=7)[0])
         if r.secret:
             a["estimates"] = estimates_over_time(problem, p)
-            a["patches"] = None
         if not compact:
-            a["label"] = ax.text(0, 0, r.name, color=colour, fontsize=10, weight="bold", zorder=9)
+            a["label"] = part(ax.text(0, 0, r.name, color=colour, fontsize=10, weight="bold", zorder=9))
         artists.append(a)
-    title = ax.set_title("", fontsize=10)
+    # A two-line placeholder, so the layout leaves room for the real two-line titles.
+    title = part(ax.set_title("sub-step\nintruder", fontsize=10))
     n_sub = 2 * plan.horizon
-    hold = max(2, fps // 2)  # pause on the first and last marking
-    taus = [0.0] * hold
+    frame_ms = round(1000 / fps)
+    # (tau, duration): a pause on the first and the last marking, in-between frames for the motion.
+    schedule = [(0.0, 4 * frame_ms)]
     for k in range(n_sub):
-        taus += [k + f / (inbetween + 1) for f in range(inbetween + 1)]
-    taus += [float(n_sub)] * (hold + 2)
+        schedule += [(k + f / (inbetween + 1), frame_ms) for f in range(1, inbetween + 1)]
+        schedule.append((float(k + 1), 2 * frame_ms if k + 1 < n_sub else 8 * frame_ms))
 
     net = problem.net
     seen_labels = [observations(net, p) for _, _, p in robots]
 
-    def frame(tau: float) -> list[Any]:
+    def update(tau: float) -> list[Any]:
+        """Move the moving parts to time ``tau``; returns this frame's extra artists."""
         # Between two markings the move of sub-step k+1 is under way; the intruder's
         # estimate changes only when it is complete.
         moving = abs(tau - round(tau)) > 1e-9
         k = int(np.floor(tau)) if moving else int(round(tau))
         seen = []
+        extra = []
         for (r, j, p), a in zip(robots, artists):
             colour = robot_colour(j)
             tr = _trail(cv, p, tau, lane)
@@ -184,16 +195,16 @@ def save_animation(
                 tpos = _position(cv, a["twin_path"], tau)
                 a["twin_dot"].set_data([tpos[0]], [tpos[1]])
             if "estimates" in a:
-                if a["patches"] is not None:
-                    a["patches"].remove()
                 est = sorted(a["estimates"][min(k, n_sub)])
                 d = 0.46 - 0.05 * (j % 3)
                 rects = [Rectangle((cv.point(c)[0] - d, cv.point(c)[1] - d), 2 * d, 2 * d) for c in est]
+                # Large maps: a translucent fill, since a dotted outline of a 5-pixel cell is invisible.
                 coll = PatchCollection(rects, facecolor=colour if compact else "none", edgecolor=colour,
                                        alpha=0.35 if compact else 1.0, lw=0 if compact else 2.0,
                                        linestyle=(0, (1.5, 1)), zorder=6)
+                coll.set_animated(True)
                 ax.add_collection(coll)
-                a["patches"] = coll
+                extra.append(coll)
                 seen.append(f"{r.name}: {len(est)} cell{'s' if len(est) != 1 else ''}")
         step = min(k + 1 if moving else k, n_sub)
         words = []
@@ -205,11 +216,29 @@ def save_animation(
             what = "where it may be" if problem.hide == "final" else "its possible starts"
             line2 += f"  |  {what}: " + ", ".join(seen)
         title.set_text(f"{problem.name}: sub-step {step}/{n_sub}, {_substep_name(step)}\n{line2}")
-        return []
+        return extra
 
-    anim = FuncAnimation(fig, frame, frames=taus, blit=False)
+    frames: list[Any] = []
+    durations: list[int] = []
     try:
-        write_atomic(path, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi))
+        canvas = fig.canvas
+        canvas.draw()  # lays out and draws everything that does not move, once
+        background = canvas.copy_from_bbox(fig.bbox)
+        for tau, duration in schedule:
+            canvas.restore_region(background)
+            extra = update(tau)
+            for artist in sorted(moving_parts + extra, key=lambda a: a.get_zorder()):
+                ax.draw_artist(artist) if artist is not title else fig.draw_artist(artist)
+            for artist in extra:
+                artist.remove()
+            rgba = np.asarray(canvas.buffer_rgba())
+            frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=96, method=Image.Quantize.MEDIANCUT))
+            durations.append(duration)
     finally:
         plt.close(fig)
-    return len(taus)
+
+    def write(tmp: Path) -> None:
+        frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0)
+
+    write_atomic(path, write)
+    return len(frames)

@@ -307,7 +307,8 @@ def _outline(cv: Canvas, cells: Sequence[int], colour: str, lw: float, offset: f
         if ws.coords is None or ws.rows is None:
             cv.ax.add_patch(Circle((x, y), 0.6 + offset, fill=False, ec=colour, lw=lw, ls=":", zorder=6))
         else:
-            d = 0.46 - offset
+            # On a large map a cell is a few pixels: outline a wider square so the estimate stands out.
+            d = (0.46 if not cv.compact else 1.1) - offset
             cv.ax.add_patch(Rectangle((x - d, y - d), 2 * d, 2 * d, fill=False, ec=colour, lw=lw, ls=(0, (1.5, 1)),
                                       zorder=6))
 
