@@ -66,7 +66,7 @@ def to_pnml(net: LabeledPetriNet, problem: Any = None, net_id: str | None = None
     coords = problem.workspace.coords if problem is not None else None
     # Cell names of a graph workspace may hold spaces and the like; ids must be XML names.
     ids = [p if _xml_id(p) == p else f"p{i + 1}" for i, p in enumerate(net.places)]
-    if len(set(ids)) != len(ids):
+    if len(set(ids)) != len(ids) or set(ids) & set(net.transitions):  # ids are unique across the document
         ids = [f"p{i + 1}" for i in range(len(ids))]
     for i, place in enumerate(net.places):
         el = ET.SubElement(page, "place", id=ids[i])
