@@ -166,19 +166,16 @@ def explain(
         solver = Solver(problem)
     reasons = []
     for j in problem.secret_index:
-        dp = solver.dps[j]
-        dp.advance(2 * h)
-        cost, _ = dp.table(2 * h)
-        if np.isfinite(cost).any() and (cost < model.inf).any():
+        cost, _ = solver.robot_table(j, h)
+        if (cost < model.inf).any():
             continue
+        dp, slot = solver.where[j]
         name = problem.robots[j]
         what = "final cell" if problem.hide == "final" else "start cell"
-        hh = h
-        found = None
+        hh, found = h, None
         while hh < limit and not dp.stationary:
             hh += 1
-            dp.advance(2 * hh)
-            c, _ = dp.table(2 * hh)
+            c, _ = solver.robot_table(j, hh)
             if (c < model.inf).any():
                 found = hh
                 break

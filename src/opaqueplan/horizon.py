@@ -49,17 +49,13 @@ def relaxed_bound(solver) -> float:
     """Optimum without secrecy and without horizon: a lower bound for every horizon."""
     from .engines.search import RobotDP, combine
 
-    model = solver.model
-    shared: dict[int, RobotDP] = {}
-    tables = []
-    for j, s in enumerate(solver.problem.starts):
-        if s not in shared:
-            dp = RobotDP(model, j, False)
-            while not dp.stationary:
-                dp.step()
-            shared[s] = dp
-        tables.append(shared[s].table()[0])
-    cost, _ = combine(tables, model.truth, model.inf)
+    problem = solver.problem
+    starts = list(dict.fromkeys(problem.starts))
+    dp = RobotDP(solver.model, list(range(len(starts))), False, starts=starts)
+    while not dp.stationary:
+        dp.step()
+    tables = [dp.table(starts.index(s))[0] for s in problem.starts]
+    cost, _ = combine(tables, solver.model.truth, solver.model.inf)
     return cost
 
 
@@ -84,7 +80,7 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         if best is not None and best[0] <= bound + 1e-9:
             why = f"cost {best[0]:g} equals the lower bound without secrecy and horizon"
             break
-        later, _ = combine([d.future_bound() for d in solver.dps], solver.model.truth, np.inf)
+        later, _ = combine(solver.future_bounds(), solver.model.truth, np.inf)
         if best is None and not np.isfinite(later):
             why = f"no plan can appear after horizon {h}"
             break

@@ -81,6 +81,7 @@ class Model:
     by_label: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     n_labels: int = 0
     label_range: tuple[np.ndarray, np.ndarray] | None = None  # dense (first, count) per source * L + label
+    into: dict[int, list[tuple[int, float, int]]] = field(default_factory=dict)  # moves into a cell, for paths
 
     @property
     def a(self) -> int:
@@ -214,25 +215,34 @@ def _drop_irrelevant(vis: list[Atom], fin: list[Atom], table: np.ndarray):
 
 # -- index of pairs (real cell, twin cell) ---------------------------------------------------
 class _PairIndex:
-    """Global index of the pairs met so far: code ``real * n + twin`` -> 0, 1, 2, ..."""
+    """Global index of the pairs met so far: code -> 0, 1, 2, ...
 
-    def __init__(self, n: int, paired: bool) -> None:
+    Several robots of the same kind share one program, each in its own *slot*:
+    the code is ``slot * n * n + real * n + twin`` for secret robots and
+    ``slot * n + real`` for the others.
+    """
+
+    def __init__(self, n: int, paired: bool, slots: int) -> None:
         self.n = n
-        size = n * n if paired else n
+        self.paired = paired
+        self.stride = n * n if paired else n
+        size = self.stride * slots
         self.dense = size <= DENSE_PAIR_LIMIT
         if self.dense:
             self.pos = np.full(size, -1, dtype=np.int64)
         else:
             self.keys = np.zeros(0, dtype=np.int64)
             self.vals = np.zeros(0, dtype=np.int64)
-        self.paired = paired
         self.codes = np.zeros(0, dtype=np.int64)
+        self.slot = np.zeros(0, dtype=np.int64)  # robot slot of each pair
         self.real = np.zeros(0, dtype=np.int64)  # real cell of each pair
         self.twin = np.zeros(0, dtype=np.int64)  # twin cell of each pair (the real one if not paired)
 
     def _added(self, new: np.ndarray) -> None:
         self.codes = np.concatenate([self.codes, new])
-        r, t = (new // self.n, new % self.n) if self.paired else (new, new)
+        sl, rest = np.divmod(new, self.stride)
+        r, t = np.divmod(rest, self.n) if self.paired else (rest, rest)
+        self.slot = np.concatenate([self.slot, sl])
         self.real = np.concatenate([self.real, r])
         self.twin = np.concatenate([self.twin, t])
 
@@ -249,7 +259,7 @@ class _PairIndex:
                 self._added(new)
                 idx = self.pos[codes]
             return idx
-        u = np.unique(codes)
+        u = _sorted_unique(codes)
         at = np.searchsorted(self.keys, u)
         found = at < len(self.keys)
         found[found] = self.keys[at[found]] == u[found]
@@ -291,44 +301,51 @@ def _expand(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # -- the per-robot dynamic program -----------------------------------------------------------
 class RobotDP:
-    """Least cost of every state of one robot (with its twin if secret), sub-step by sub-step.
+    """Least cost of every state of some robots (with twins if secret), sub-step by sub-step.
 
-    A state is ``pair * M + mask``; for a robot that is not secret the pair
-    is just its cell. ``V`` holds the costs at the current layer; ``log``
-    keeps, per sub-step, the states whose cost fell and their former cost, so
-    any earlier layer can be restored to rebuild a path.
+    ``robots`` are robot indices, all secret or all not; each gets a slot and
+    they advance together (one set of numpy calls per sub-step for all). A
+    state is ``pair * M + mask``. ``V`` holds the costs at the current layer;
+    ``log`` keeps, per sub-step, the states whose cost fell and their former
+    cost, so any earlier layer can be restored to rebuild a path.
     """
 
-    def __init__(self, model: Model, robot: int, secret: bool) -> None:
+    def __init__(self, model: Model, robots: list[int] | int, secret: bool, starts: list[int] | None = None) -> None:
         self.m = model
-        self.robot = robot
+        self.robots = [robots] if isinstance(robots, int) else list(robots)
         self.paired = secret
         self.initial_mode = secret and model.problem.hide == "initial"
         n, M = model.n, model.M
         self.M = M
-        self.index = _PairIndex(n, secret)
+        S = len(self.robots)
+        self.index = _PairIndex(n, secret, S)
         self.V = np.zeros(0, dtype=model.dtype)
         self.layer = 0
         self.log: list[tuple[np.ndarray, np.ndarray]] = []  # per sub-step k>=1: (states, old costs)
         self.changed: list[np.ndarray] = []  # per sub-step: states whose cost fell
-        s = model.problem.starts[robot]
-        if not secret:
-            starts = np.array([s], dtype=np.int64)
-        elif self.initial_mode:
-            others = np.delete(np.arange(n, dtype=np.int64), s)
-            starts = s * n + others
-        else:
-            starts = np.array([s * n + s], dtype=np.int64)
-        self.start_codes = starts
-        self.start_states = self.index.get_or_add(starts) * M  # mask 0: M_0 is not counted
+        codes = []
+        for slot, j in enumerate(self.robots):
+            s = model.problem.starts[j] if starts is None else starts[slot]
+            base = slot * self.index.stride
+            if not secret:
+                codes.append(np.array([base + s], dtype=np.int64))
+            elif self.initial_mode:
+                codes.append(base + s * n + np.delete(np.arange(n, dtype=np.int64), s))
+            else:
+                codes.append(np.array([base + s * n + s], dtype=np.int64))
+        starts_codes = np.concatenate(codes)
+        self.start_states = self.index.get_or_add(starts_codes) * M  # mask 0: M_0 is not counted
         self._grow(len(self.index))
         self.V[self.start_states] = 0
-        self.states_seen = len(starts)
-        size = 1 << (model.a + model.b)
-        self.T = np.full(size, model.inf)  # running table at the current layer (from sub-step 1 on)
-        self.T_state = np.full(size, -1, dtype=np.int64)
+        self.states_seen = len(starts_codes)
+        self.size = 1 << (model.a + model.b)
+        # running tables at the current layer (from sub-step 1 on), one row per slot
+        self.T = np.full(S * self.size, model.inf)
+        self.T_state = np.full(S * self.size, -1, dtype=np.int64)
 
-    # layer 0 costs are kept apart: at sub-step 1 even "staying" changes the mask (and may be banned)
+    def slot_of(self, robot: int) -> int:
+        return self.robots.index(robot)
+
     def _grow(self, pairs: int) -> None:
         need = pairs * self.M
         if need > len(self.V):
@@ -350,58 +367,65 @@ class RobotDP:
         mark[out] = False
         return out
 
-    def real_twin(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.index.real[pairs], self.index.twin[pairs]
+    def _end_ok(self, pairs: np.ndarray) -> np.ndarray:
+        """The secrecy condition at the end: twin final cell different (final) or equal (initial)."""
+        r, t = self.index.real[pairs], self.index.twin[pairs]
+        if not self.paired:
+            return np.ones(len(pairs), dtype=bool)
+        return (r == t) if self.initial_mode else (r != t)
+
+    def _entries(self, states: np.ndarray) -> np.ndarray:
+        """Flat table index ``slot * size + (mask | final bits << a)`` of each state."""
+        pairs = states // self.M
+        r = self.index.real[pairs]
+        return self.index.slot[pairs] * self.size + ((states % self.M) | (self.m.fbits[r] << self.m.a))
 
     def _record(self, states: np.ndarray) -> None:
-        """Fold states whose cost fell into the running table (costs never rise after sub-step 1)."""
-        model, M = self.m, self.M
-        pairs = states // M
-        r, t = self.real_twin(pairs)
-        if self.paired:
-            ok = (r == t) if self.initial_mode else (r != t)
-            states, pairs, r = states[ok], pairs[ok], r[ok]
-        ent = (states % M) | (model.fbits[r] << model.a)
+        """Fold states whose cost fell into the running tables (costs never rise after sub-step 1)."""
+        states = states[self._end_ok(states // self.M)]
+        ent = self._entries(states)
         vals = self.V[states].astype(float)
         np.minimum.at(self.T, ent, vals)
         hit = vals == self.T[ent]
         self.T_state[ent[hit]] = states[hit]
 
-    def future_bound(self) -> np.ndarray:
-        """A lower bound on this robot's table at every later layer.
+    def future_bound(self, slot: int) -> np.ndarray:
+        """A lower bound on a slot's table at every later layer.
 
         Costs set after this layer descend from states in the frontier, so they are at
         least the frontier's least cost among states whose mask is a subset of the entry's.
         """
-        model, M = self.m, self.M
-        size = 1 << (model.a + model.b)
+        model, M, size = self.m, self.M, self.size
         if self.layer < 2:
             return np.zeros(size)
         front = np.concatenate([self.changed[-1], self.changed[-2]])
+        front = front[self.index.slot[front // M] == slot]
         G = np.full(M, np.inf)
         np.minimum.at(G, front % M, self.V[front].astype(float))
         for i in range(model.a):  # least over submasks
             bit = 1 << i
             withbit = np.flatnonzero(np.arange(M) & bit)
             G[withbit] = np.minimum(G[withbit], G[withbit ^ bit])
-        now = self.T.copy()
+        now = self.T[slot * size:(slot + 1) * size].copy()
         now[now >= model.inf] = np.inf
         return np.minimum(now, G[np.arange(size) & (M - 1)])
 
     # -- one sub-step --------------------------------------------------------------------
-    def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Successor (source state, target code, real move cost, real target cell) for sub-step k.
+    def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(source, target code, real move cost, real target cell) of the moves of sub-step k.
 
-        Waiting is implicit (a layer starts as a copy of the last one) except at sub-step 1.
+        Sources index ``states``. Waiting is implicit (a layer starts as a copy of the last
+        one) except at sub-step 1, where it sets the mask and is banned on a forbidden cell.
         """
-        model, M = self.m, self.M
+        model = self.m
         kind = "u" if k % 2 == 1 else "o"
-        pairs = states // M
-        r, t = self.real_twin(pairs)
+        pairs = states // self.M
+        r, t = self.index.real[pairs], self.index.twin[pairs]
+        base = self.index.slot[pairs] * self.index.stride
         rptr, rdst, rw, rlab, _ = model.real_moves[kind]
         srcs, codes, costs, cells = [], [], [], []
         n = model.n
-        if k == 1:  # explicit waits out of the start states, banned on a forbidden cell
+        if k == 1:
             ok = ~model.forbidden[r]
             srcs.append(np.flatnonzero(ok))
             codes.append(self.index.codes[pairs[ok]])
@@ -413,24 +437,24 @@ class RobotDP:
         e = rptr[r[own]] + rank
         if not self.paired:
             srcs.append(own)
-            codes.append(rdst[e])
+            codes.append(base[own] + rdst[e])
             costs.append(rw[e])
             cells.append(rdst[e])
         elif kind == "u":
             tptr, tdst = model.moves["u"][0], model.moves["u"][1]
             # real moves, twin waits
             srcs.append(own)
-            codes.append(rdst[e] * n + t[own])
+            codes.append(base[own] + rdst[e] * n + t[own])
             costs.append(rw[e])
             cells.append(rdst[e])
-            # twin moves, real waits (not out of a forbidden start at sub-step 1)
+            # twin moves, real waits (not on a forbidden start at sub-step 1)
             tc = tptr[t + 1] - tptr[t]
             if k == 1:
                 tc = np.where(model.forbidden[r], 0, tc)
             town, trank = _expand(tc)
             te = tptr[t[town]] + trank
             srcs.append(town)
-            codes.append(r[town] * n + tdst[te])
+            codes.append(base[town] + r[town] * n + tdst[te])
             costs.append(np.zeros(len(town), dtype=model.dtype))
             cells.append(r[town])
             # both move
@@ -438,7 +462,7 @@ class RobotDP:
             o2, rank2 = _expand(tc2)
             te2 = tptr[t[own][o2]] + rank2
             srcs.append(own[o2])
-            codes.append(rdst[e[o2]] * n + tdst[te2])
+            codes.append(base[own[o2]] + rdst[e[o2]] * n + tdst[te2])
             costs.append(rw[e[o2]])
             cells.append(rdst[e[o2]])
         else:  # observable sub-step: both move, with the same label
@@ -452,16 +476,10 @@ class RobotDP:
                 cnt2 = np.searchsorted(keys, q, "right") - lo
             o2, rank2 = _expand(cnt2)
             srcs.append(own[o2])
-            codes.append(rdst[e[o2]] * n + kdst[lo[o2] + rank2])
+            codes.append(base[own[o2]] + rdst[e[o2]] * n + kdst[lo[o2] + rank2])
             costs.append(rw[e[o2]])
             cells.append(rdst[e[o2]])
-        src = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
-        return (
-            src,
-            np.concatenate(codes) if codes else src,
-            np.concatenate(costs) if costs else np.zeros(0, dtype=model.dtype),
-            np.concatenate(cells) if cells else src,
-        )
+        return np.concatenate(srcs), np.concatenate(codes), np.concatenate(costs), np.concatenate(cells)
 
     def step(self) -> int:
         """Advance one sub-step; returns how many states got cheaper."""
@@ -473,39 +491,34 @@ class RobotDP:
             frontier = self.changed[0]
         else:
             frontier = self._unique(np.concatenate([self.changed[-1], self.changed[-2]]))
-        V = self.V
+        ct = np.zeros(0, dtype=np.int64)
+        co = np.zeros(0, dtype=self.m.dtype)
         if len(frontier):
-            fpairs, fmask = frontier // M, frontier % M
-            vals0 = V[frontier]
+            fmask = frontier % M
+            vals0 = self.V[frontier]
             src, codes, cost, cells = self._edges(frontier, k)
             tp = self.index.get_or_add(codes)
             self._grow(len(self.index))
-            if k == 1:  # layer 0 lives in V too: take it out before writing layer 1
-                V = self.V
-                V[self.start_states] = self.m.inf
             V = self.V
+            if k == 1:  # layer 0 lives in V too: take it out before writing layer 1
+                V[self.start_states] = self.m.inf
             tgt = tp * M + (fmask[src] | self.m.vbits[cells])
             vals = vals0[src] + cost
             old = V[tgt]
             np.minimum.at(V, tgt, vals)
-            new = V[tgt]
-            fell = new < old
+            fell = V[tgt] < old
             ct, co = tgt[fell], old[fell]
             # duplicates of a target share the value gathered before the scatter: any one will do
             self._scratch[ct] = co
             ct = self._unique(ct)
             co = self._scratch[ct]
-            del fpairs
-        else:
-            ct = np.zeros(0, dtype=np.int64)
-            co = np.zeros(0, dtype=self.m.dtype)
         if k == 1:
             # Undoing sub-step 1 must clear what it reached and restore the start states (cost 0),
             # also those reached again at sub-step 1 (their start value wins).
-            back = np.full(len(ct), self.m.inf, dtype=self.m.dtype)
             keep = ~np.isin(ct, self.start_states)
             self.log.append((np.concatenate([ct[keep], self.start_states]),
-                             np.concatenate([back[keep], np.zeros(len(self.start_states), dtype=self.m.dtype)])))
+                             np.concatenate([np.full(int(keep.sum()), self.m.inf, dtype=self.m.dtype),
+                                             np.zeros(len(self.start_states), dtype=self.m.dtype)])))
         else:
             self.log.append((ct, co))
         self.changed.append(ct)
@@ -533,26 +546,20 @@ class RobotDP:
             V[ct] = co
         return V
 
-    def table(self, layer: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(cost, state) per ``vmask | fmask << a`` at ``layer`` (default: the current one).
+    def table(self, slot: int = 0, layer: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, state) per entry ``vmask | fmask << a`` of a slot at ``layer`` (default: now).
 
-        Only end states that satisfy the secrecy condition count: twin final cell different
-        (``hide: final``) or equal (``hide: initial``) to the real one.
+        Only end states that meet the secrecy condition count.
         """
-        model, M = self.m, self.M
+        size = self.size
         if layer is None or layer == self.layer:
-            return self.T.copy(), self.T_state.copy()
+            part = slice(slot * size, (slot + 1) * size)
+            return self.T[part].copy(), self.T_state[part].copy()
         V = self.costs_at(layer)
-        P = len(self.index)
-        live = np.flatnonzero(V[: P * M] < model.inf)
-        pairs, masks = live // M, live % M
-        r, t = self.real_twin(pairs)
-        if self.paired:
-            ok = (r == t) if self.initial_mode else (r != t)
-            live, masks, r = live[ok], masks[ok], r[ok]
-        ent = masks | (model.fbits[r] << model.a)
-        size = 1 << (model.a + model.b)
-        cost = np.full(size, model.inf)
+        live = np.flatnonzero(V[: len(self.index) * self.M] < self.m.inf)
+        live = live[(self.index.slot[live // self.M] == slot) & self._end_ok(live // self.M)]
+        ent = self._entries(live) - slot * size
+        cost = np.full(size, self.m.inf)
         vals = V[live].astype(float)
         np.minimum.at(cost, ent, vals)
         state = np.full(size, -1, dtype=np.int64)
@@ -561,81 +568,63 @@ class RobotDP:
         return cost, state
 
     def path(self, layer: int, state: int) -> tuple[list[int], list[int] | None]:
-        """Real path and twin path (secret robots) of 2*layer... cells ending in ``state`` at ``layer``."""
-        M, n = self.M, self.m.n
+        """Real path (and twin path, if secret) of ``layer + 1`` cells ending in ``state``."""
+        M = self.M
         V = self.costs_at(layer)
         real, twin = [], []
         x = int(state)
         for k in range(layer, 0, -1):
             v = V[x]
             pair, mask = divmod(x, M)
-            code = int(self.index.codes[pair])
-            r, t = (divmod(code, n) if self.paired else (code, code))
+            r, t = int(self.index.real[pair]), int(self.index.twin[pair])
             real.append(r)
             twin.append(t)
             ct, co = self.log[k - 1]
             V[ct] = co
-            x = self._predecessor(V, k, r, t, mask, v)
-        code = int(self.index.codes[x // M])
-        r, t = (divmod(code, n) if self.paired else (code, code))
-        real.append(r)
-        twin.append(t)
+            x = self._predecessor(V, k, int(self.index.slot[pair]), r, t, mask, v)
+        pair = x // M
+        real.append(int(self.index.real[pair]))
+        twin.append(int(self.index.twin[pair]))
         real.reverse()
         twin.reverse()
         return real, (twin if self.paired else None)
 
-    def _predecessor(self, V: np.ndarray, k: int, r: int, t: int, mask: int, v: float) -> int:
+    def _predecessor(self, V: np.ndarray, k: int, slot: int, r: int, t: int, mask: int, v: float) -> int:
         """A state at layer k-1 from which sub-step k reaches (r, t, mask) at cost exactly v."""
         model, M, n = self.m, self.M, self.m.n
         kind = "u" if k % 2 == 1 else "o"
         net = model.problem.net
         vb = int(model.vbits[r])
-        if mask & vb != vb:
-            raise AssertionError("inconsistent mask")
-        base = mask & ~vb
-        extra = [s for s in range(vb + 1) if s & vb == s and s & mask == s]
-        pre_masks = [base | s for s in extra]
-        if k == 1:
-            pre_masks = [0]
+        # masks before the step: those that give `mask` once r's atoms are added
+        pre_masks = [0] if k == 1 else [(mask & ~vb) | s for s in range(vb + 1) if s & vb == s]
 
-        def moves_into(c: int, real: bool) -> list[tuple[int, float, int]]:
-            out = [(c, 0.0, -2)]
-            for tt in np.flatnonzero(net.dst == c):
-                lab = int(net.label_id[tt])
-                if (lab < 0) != (kind == "u"):
-                    continue
-                if real and model.forbidden[c]:
-                    continue
-                out.append((int(net.src[tt]), float(model.problem.weights[tt]), lab))
-            return out
+        into = model.into
 
-        rpre = moves_into(r, True)
-        tpre = moves_into(t, False) if self.paired else [(t, 0.0, -2)]
+        def moves_into(c: int) -> list[tuple[int, float, int]]:
+            if c not in into:
+                into[c] = [(int(net.src[tt]), float(model.problem.weights[tt]), int(net.label_id[tt]))
+                           for tt in np.flatnonzero(net.dst == c)]
+            return [(c, 0.0, -2)] + [mv for mv in into[c] if (mv[2] < 0) == (kind == "u")]  # wait first
+
+        base = slot * self.index.stride
+        rpre = moves_into(r)
+        tpre = moves_into(t) if self.paired else [(t, 0.0, -2)]
         for rc, w, rl in rpre:
+            if k == 1 and rl == -2 and model.forbidden[rc]:
+                continue  # no waiting on a forbidden start
             for tc, _, tl in tpre:
-                if self.paired:
-                    if kind == "o" and rl != tl:
-                        continue
-                    if k == 1 and model.forbidden[rc] and rc == r:
-                        continue
-                else:
-                    tc = rc
-                    if k == 1 and rl == -2 and model.forbidden[rc]:
-                        continue
-                code = rc * n + tc if self.paired else rc
-                p = self.index.find(code)
+                if self.paired and kind == "o" and rl != tl:
+                    continue
+                p = self.index.find(base + (rc * n + tc if self.paired else rc))
                 if p < 0:
                     continue
                 for pm in pre_masks:
                     y = p * M + pm
                     if V[y] >= model.inf:
                         continue
-                    if rl == -2:
-                        if V[y] == v:
-                            return y
-                    elif model.dtype(V[y] + model.dtype(w)) == v:
+                    if (V[y] == v) if rl == -2 else (model.dtype(V[y] + model.dtype(w)) == v):
                         return y
-        raise AssertionError(f"no predecessor at sub-step {k}")
+        raise AssertionError(f"search: no predecessor at sub-step {k}")  # a bug, never expected
 
 
 # -- combining robots ---------------------------------------------------------------------
@@ -732,42 +721,56 @@ def fits(problem: Problem) -> bool:
 
 # -- the engine ---------------------------------------------------------------------------
 class Solver:
-    """The per-robot programs of a problem, advanced on demand (any horizon, in order)."""
+    """The programs of a problem, advanced on demand (any horizon, in increasing order).
+
+    One program holds all secret robots (a slot each), another the other
+    robots (a slot per distinct start: identical robots on the same cell
+    share it), so each sub-step costs a handful of numpy calls for the team.
+    """
 
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
         self.model = compile_problem(problem)
-        secret = set(problem.secret_index)
-        self.dps: list[RobotDP] = []
-        shared: dict[int, RobotDP] = {}
-        for j, s in enumerate(problem.starts):
-            if j in secret:
-                self.dps.append(RobotDP(self.model, j, True))
-            else:  # identical robots with the same start share one program
-                if s not in shared:
-                    shared[s] = RobotDP(self.model, j, False)
-                self.dps.append(shared[s])
-
-    def unique_dps(self) -> list[RobotDP]:
-        return list({id(d): d for d in self.dps}.values())
+        secret = list(problem.secret_index)
+        plain = [j for j in range(problem.n_robots) if j not in secret]
+        self.programs: list[RobotDP] = []
+        self.where: list[tuple[RobotDP, int]] = [None] * problem.n_robots  # type: ignore[list-item]
+        if secret:
+            dp = RobotDP(self.model, secret, True)
+            self.programs.append(dp)
+            for slot, j in enumerate(secret):
+                self.where[j] = (dp, slot)
+        if plain:
+            firsts: dict[int, int] = {}
+            for j in plain:
+                firsts.setdefault(problem.starts[j], j)
+            dp = RobotDP(self.model, list(firsts.values()), False)
+            self.programs.append(dp)
+            order = list(firsts)
+            for j in plain:
+                self.where[j] = (dp, order.index(problem.starts[j]))
 
     def advance(self, h: int) -> None:
-        for d in self.unique_dps():
+        for d in self.programs:
             d.advance(2 * h)
 
     @property
     def stationary(self) -> bool:
-        return all(d.stationary for d in self.unique_dps())
+        return all(d.stationary for d in self.programs)
+
+    def robot_table(self, j: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+        """Robot j's (cost, end state) per entry at horizon h."""
+        dp, slot = self.where[j]
+        dp.advance(2 * h)
+        return dp.table(slot, 2 * h)
 
     def tables(self, h: int) -> list[tuple[np.ndarray, np.ndarray]]:
         self.advance(h)
-        cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        out = []
-        for d in self.dps:
-            if id(d) not in cache:
-                cache[id(d)] = d.table(2 * h)
-            out.append(cache[id(d)])
-        return out
+        return [self.robot_table(j, h) for j in range(self.problem.n_robots)]
+
+    def future_bounds(self) -> list[np.ndarray]:
+        """Per robot, a lower bound on its table at every horizon after the current one."""
+        return [dp.future_bound(slot) for dp, slot in self.where]
 
     def optimum(self, h: int) -> tuple[float, list[int], list[tuple[np.ndarray, np.ndarray]]]:
         tabs = self.tables(h)
@@ -776,16 +779,16 @@ class Solver:
 
     def plan(self, h: int, entries: list[int], tabs) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
         paths, twins = [], {}
-        for j, (d, e) in enumerate(zip(self.dps, entries)):
-            state = int(tabs[j][1][e])
-            real, twin = d.path(2 * h, state)
+        for j, e in enumerate(entries):
+            dp, _ = self.where[j]
+            real, twin = dp.path(2 * h, int(tabs[j][1][e]))
             paths.append(tuple(real))
             if twin is not None:
                 twins[j] = tuple(twin)
         return tuple(paths), twins
 
     def n_states(self) -> int:
-        return sum(d.states_seen for d in self.unique_dps())
+        return sum(d.states_seen for d in self.programs)
 
 
 class SearchEngine:
