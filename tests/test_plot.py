@@ -48,7 +48,7 @@ def test_plot_without_a_display(tmp_path):
     )
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert out.stat().st_size > 20_000
+    assert out.stat().st_size > 8_000
 
 
 def test_paper_figure_png_and_svg(tmp_path, paper_plan):
@@ -59,7 +59,7 @@ def test_paper_figure_png_and_svg(tmp_path, paper_plan):
     save_plot(p, plan, tmp_path / "f.svg")
     w, h = _size(tmp_path / "f.png")
     assert 700 <= w <= 1400 and 500 <= h <= 1000
-    assert 20_000 < (tmp_path / "f.png").stat().st_size < 300_000
+    assert 8_000 < (tmp_path / "f.png").stat().st_size < 300_000
     svg = (tmp_path / "f.svg").read_text()
     assert svg.lstrip().startswith("<?xml") and "intruder" in svg
     roles = {s.name: s.role for s in region_styles(p)}

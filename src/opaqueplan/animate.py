@@ -121,7 +121,8 @@ def save_animation(
         inbetween = 2 if scale <= 12 else 1
     w, h = figure_size(problem)
     # Constrained layout keeps the outside legend and the two-line title inside every frame.
-    fig, ax = plt.subplots(figsize=(w + 1.2, 0.85 * h + 0.5), dpi=dpi, layout="constrained")
+    wide = ws.rows is not None and ws.cols is not None and ws.cols / ws.rows > 1.6  # legend below the map
+    fig, ax = plt.subplots(figsize=(w + 1.2, (h + 0.9) if wide else (0.85 * h + 0.5)), dpi=dpi, layout="constrained")
     cv = Canvas(problem, ax, compact)
     styles = region_styles(problem)
     _draw_cells(cv, styles, scale <= 12 and ws.coords is not None)
@@ -224,15 +225,21 @@ def save_animation(
         canvas = fig.canvas
         canvas.draw()  # lays out and draws everything that does not move, once
         background = canvas.copy_from_bbox(fig.bbox)
-        for tau, duration in schedule:
+
+        def render(tau: float) -> Any:
             canvas.restore_region(background)
             extra = update(tau)
             for artist in sorted(moving_parts + extra, key=lambda a: a.get_zorder()):
                 ax.draw_artist(artist) if artist is not title else fig.draw_artist(artist)
             for artist in extra:
                 artist.remove()
-            rgba = np.asarray(canvas.buffer_rgba())
-            frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=96, method=Image.Quantize.MEDIANCUT))
+            return Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+
+        # One palette for all frames, taken from the last (every trail drawn), so unchanged
+        # pixels stay identical from frame to frame and the GIF stores little more than what moved.
+        palette = render(float(n_sub)).quantize(colors=96, method=Image.Quantize.MEDIANCUT)
+        for tau, duration in schedule:
+            frames.append(render(tau).quantize(palette=palette, dither=Image.Dither.NONE))
             durations.append(duration)
     finally:
         plt.close(fig)

@@ -81,6 +81,9 @@ def write_text_atomic(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes the file private; an output file is the user's
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -435,10 +435,26 @@ def save_plot(problem: Problem, plan: Plan | None, path: str | Path, *, title: s
     check_format(path)
     plt = _pyplot()
     fig = plot_plan(problem, plan, title=title)
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
+        if path.suffix.lower() == ".png":
+            _shrink_png(tmp)
+
     try:
-        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower()))
+        write_atomic(path, write)
     finally:
         plt.close(fig)
+
+
+def _shrink_png(path: Path) -> None:
+    """Re-save a PNG with a 128-colour palette: a third of the size, no visible change for flat plots."""
+    try:
+        from PIL import Image
+    except ImportError:  # pillow is optional for plots; the full-colour PNG is fine too
+        return
+    with Image.open(path) as im:
+        small = im.convert("RGB").quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    small.save(path, format="PNG", optimize=True)
 
 
 def _umask() -> int:
