@@ -167,3 +167,14 @@ def test_check_format_message():
     with pytest.raises(ScenarioError, match=r"--plot: 'a.bmp' must end in .png, .svg, .pdf"):
         check_format("a.bmp")
     assert issubclass(ScenarioError, OpaqueplanError)
+
+
+def test_without_matplotlib_the_cli_says_so_before_solving(tmp_path, cli, paper_yaml, monkeypatch):
+    sc = tmp_path / "paper.yaml"
+    sc.write_text(paper_yaml)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # as if it were not installed
+    r = cli("solve", sc, "--plot", tmp_path / "x.png")
+    assert r.code == 2 and r.out == ""
+    assert r.err == "error: --plot: drawing needs matplotlib: pip install 'opaqueplan[plot]'\n"
+    r = cli("plot", sc, "-o", tmp_path / "y.png")
+    assert r.code == 2 and "--output: drawing needs matplotlib" in r.err

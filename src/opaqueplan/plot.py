@@ -23,7 +23,9 @@ True
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -65,10 +67,15 @@ def _pyplot():
 
 
 def check_format(path: str | Path, option: str = "--plot", formats: Sequence[str] = FORMATS) -> None:
-    """Refuse an output name whose extension we cannot write."""
+    """Refuse an output name whose extension we cannot write, or any picture without matplotlib.
+
+    Called before solving, so a long solve never ends in a refusal to draw.
+    """
     suffix = Path(path).suffix.lower()
     if suffix not in formats:
         raise ScenarioError(f"{option}: {str(path)!r} must end in {', '.join(formats)}")
+    if importlib.util.find_spec("matplotlib") is None or sys.modules.get("matplotlib", False) is None:
+        raise OpaqueplanError(f"{option}: drawing needs matplotlib: pip install 'opaqueplan[plot]'")
 
 
 def robot_colour(j: int) -> str:
