@@ -1,9 +1,11 @@
 """Benchmark: the whole ``opaqueplan solve --engine search`` process against a pure-Python baseline.
 
 Instances (written as scenario files to ``benchmarks/data/scenarios/``):
-the MovingAI map random-32-32-10 and seeded random 32x32 grids with 10 %
-obstacles; 10 robots of which 3 secret, h = 30, ``column`` labels, about 8 %
-unobservable cells, a task shaped like the paper's over small random regions.
+the MovingAI map random-32-32-10 (robots at the first starts of its
+``random-1`` scenario) and seeded random 32x32 grids with 10 % obstacles;
+10 robots of which 3 secret (``hide: final``, and once ``hide: initial``),
+h = 30, ``column`` labels, about 8 % unobservable cells, a task shaped like
+the paper's over small random regions.
 Each instance is solved by ``opaqueplan solve`` (a fresh process each time,
 so imports count) and by ``benchmarks/baseline_dp.py`` (the same states in
 plain dicts); both costs must agree. Peak memory is the child's max RSS.
@@ -60,7 +62,7 @@ def _cells(xys) -> str:
 
 def scenario_yaml(name: str, workspace: str, mask: list[list[bool]], starts: list[tuple[int, int]] | None,
                   seed: int, robots: int = 10, secret: int = 3, horizon: int = 30,
-                  unobservable: float = 0.08) -> str:
+                  unobservable: float = 0.08, hide: str = "final") -> str:
     """A scenario over the free cells ``mask`` (the largest component), seeded."""
     rng = random.Random(seed)
     free = _free_cells(mask)
@@ -87,13 +89,13 @@ def scenario_yaml(name: str, workspace: str, mask: list[list[bool]], starts: lis
         "regions:",
         *[f"  {r}: {_cells(c)}" for r, c in regions.items()],
         f'task: "{TASK}"',
-        "security: {secret: [" + ", ".join(f"r{i + 1}" for i in range(secret)) + "], hide: final}",
+        "security: {secret: [" + ", ".join(f"r{i + 1}" for i in range(secret)) + f"], hide: {hide}}}",
         f"horizon: {horizon}",
     ]
     return "\n".join(lines) + "\n"
 
 
-def movingai_instance(seed: int = 1) -> Instance:
+def movingai_instance(seed: int = 1, hide: str = "final") -> Instance:
     text = (DATA / "random-32-32-10.map").read_text().splitlines()
     body = text[4:36]
     mask = [[ch in ".G" for ch in row[:32]] for row in body]
@@ -103,8 +105,8 @@ def movingai_instance(seed: int = 1) -> Instance:
         xy = (int(parts[4]), int(parts[5]))
         if xy not in starts:
             starts.append(xy)
-    name = f"movingai-random-32-32-10-s{seed}"
-    yaml = scenario_yaml(name, "map: ../random-32-32-10.map", mask, starts[:10], seed)
+    name = f"movingai-random-32-32-10-s{seed}" + ("" if hide == "final" else f"-{hide}")
+    yaml = scenario_yaml(name, "map: ../random-32-32-10.map", mask, starts[:10], seed, hide=hide)
     return _write(name, yaml)
 
 
@@ -131,7 +133,8 @@ def _write(name: str, text: str) -> Instance:
 
 
 def instances() -> list[Instance]:
-    return [movingai_instance(1), movingai_instance(2), random_grid_instance(1), random_grid_instance(2)]
+    return [movingai_instance(1), movingai_instance(2), movingai_instance(1, hide="initial"),
+            random_grid_instance(1), random_grid_instance(2)]
 
 
 # -- timing -------------------------------------------------------------------------------------
@@ -154,7 +157,7 @@ def opaqueplan_cmd() -> list[str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="search only, skip the baseline")
-    ap.add_argument("--repeat", type=int, default=3, help="runs of the search engine per instance (best kept)")
+    ap.add_argument("--repeat", type=int, default=5, help="runs of the search engine per instance (best kept)")
     args = ap.parse_args()
     rows = []
     print(f"{'instance':32} {'baseline s':>10} {'search s':>9} {'ratio':>7} {'search MiB':>10} "

@@ -229,7 +229,7 @@ class _PairIndex:
         size = self.stride * slots
         self.dense = size <= DENSE_PAIR_LIMIT
         if self.dense:
-            self.pos = np.full(size, -1, dtype=np.int64)
+            self.pos = np.full(size, -1, dtype=np.int32)
         else:
             self.keys = np.zeros(0, dtype=np.int64)
             self.vals = np.zeros(0, dtype=np.int64)
@@ -735,10 +735,13 @@ class Solver:
         plain = [j for j in range(problem.n_robots) if j not in secret]
         self.programs: list[RobotDP] = []
         self.where: list[tuple[RobotDP, int]] = [None] * problem.n_robots  # type: ignore[list-item]
-        if secret:
-            dp = RobotDP(self.model, secret, True)
+        # as many secret robots per program as keep its pair index dense
+        per = max(1, DENSE_PAIR_LIMIT // max(1, self.model.n ** 2))
+        for g in range(0, len(secret), per):
+            group = secret[g:g + per]
+            dp = RobotDP(self.model, group, True)
             self.programs.append(dp)
-            for slot, j in enumerate(secret):
+            for slot, j in enumerate(group):
                 self.where[j] = (dp, slot)
         if plain:
             firsts: dict[int, int] = {}
