@@ -224,6 +224,8 @@ def test_scenario_errors_for_ros_keys(tmp_path):
         ("workspace: {ros_map: m.yaml, cell_size: 0.1}\n",
          r"workspace.cell_size: 0.1 m is smaller than one pixel \(0.5 m\)"),
         ("workspace: {ros_map: m.yaml, cell_size: -1}\n", r"workspace.cell_size: must be a positive number"),
+        ("workspace: {ros_map: m.yaml, cell_size: 1.2}\n",
+         r"workspace.cell_size: 1.2 m is not a whole number of 0.5 m pixels \(try 1 or 1.5\)"),
         ("workspace: {ros_map: m.yaml, free_fraction: 0}\n", r"workspace.free_fraction: .*greater than 0"),
         ("workspace: {ros_map: m.yaml, cellsize: 1}\n", r"workspace.cellsize: unknown key"),
         ("workspace: {ros_map: missing.yaml}\n", r"workspace.ros_map: file not found: .*missing.yaml"),

@@ -21,7 +21,7 @@ therefore unknown, whatever the thresholds (the saver's fixed values, as
 navigation2 itself now writes them).
 
 The image is cut into square cells of ``cell_size`` metres (a whole number
-of pixels, rounded) aligned with the map origin, so cell boundaries lie at
+of pixels) aligned with the map origin, so cell boundaries lie at
 ``origin + i * cell_size``. A cell is free when at least ``free_fraction``
 of its pixels are free (1.0: all of them). Cells are then named and
 numbered like any grid: ``s1`` is the top-left cell.
@@ -297,6 +297,13 @@ def read_ros_map(
         if k < 1:
             raise ScenarioError(
                 f"workspace.cell_size: {cell_size!r} m is smaller than one pixel ({res:g} m) of {str(path)!r}"
+            )
+        if abs(k * res - cell_size) > 1e-6 * cell_size:
+            # Cells are whole pixels; silently rounding 0.12 m to 0.10 m would move every boundary.
+            lo, hi = max(1, math.floor(cell_size / res)), math.ceil(cell_size / res)
+            raise ScenarioError(
+                f"workspace.cell_size: {cell_size!r} m is not a whole number of {res:g} m pixels "
+                f"(try {lo * res:g} or {hi * res:g})"
             )
     if not 0 < free_fraction <= 1:
         raise ScenarioError(f"workspace.free_fraction: must be in (0, 1], got {free_fraction!r}")
