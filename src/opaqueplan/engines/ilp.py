@@ -274,6 +274,11 @@ def _polarity(f: Formula, sign: int, out: dict[Atom, set[int]]) -> None:
 
 
 TWIN_MODELS = ("auto", "pair", "split")
+PAIR_FACTOR = 4.0  # auto: pair model if it has at most this many times the split model's arcs ...
+PAIR_MAX_ARCS = 200_000  # ... and at most this many arcs
+# HiGHS's presolve probing can take most of the solve time on these flow models
+# and buys little: switch only that rule off (bit 15 of presolve_rule_off).
+HIGHS_PARAMS = {"presolve_rule_off": 32768}
 
 
 def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
@@ -355,7 +360,11 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
         split_arcs = sum(
             len(_layer_arcs(moves, s, L[s - 1], L[s])[0]) for L in (robot_layers, twin_layers) for s in range(1, h2 + 1)
         )
-        use_pair = twin_model == "pair" or (twin_model == "auto" and sum(pair_arcs) <= split_arcs)
+        # The pair flow is exact per trajectory pair and its LP bound far tighter, so it is worth
+        # a few times more columns than the two synchronised flows, up to a size HiGHS handles well.
+        n_pair = sum(pair_arcs)
+        auto_pair = n_pair <= PAIR_FACTOR * split_arcs and n_pair <= PAIR_MAX_ARCS
+        use_pair = twin_model == "pair" or (twin_model == "auto" and auto_pair)
         twin_models[j] = "pair" if use_pair else "split"
         if use_pair:
             fl = _Flow(("pair", j), j, False, True)
@@ -376,20 +385,33 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
     twin_trans = np.concatenate(twin_trans_parts) if twin_trans_parts else np.zeros(0, dtype=np.int64)
 
     # The task over the real flows.
-    occ_cols, occ_step, occ_cell, occ_flow, caps = [], [], [], [], []
+    occ_cols, occ_step, occ_cell, occ_src, occ_flow, caps = [], [], [], [], [], []
     for fi, fl in enumerate(flows):
         if fl.real and fl.cols:
             occ_cols.append(fl.cat("cols"))
             occ_step.append(fl.cat("substep"))
             occ_cell.append(fl.cat("dst"))
+            occ_src.append(fl.cat("src"))
             occ_flow.append(np.full(len(occ_cols[-1]), fi))
         caps.append(float(len(merged)) if fl.key == ("merged",) else 1.0)
     cat = lambda p: np.concatenate(p) if p else np.zeros(0, dtype=np.int64)  # noqa: E731
-    oc, os_, ocell, ofl = cat(occ_cols), cat(occ_step), cat(occ_cell), cat(occ_flow)
+    oc, os_, ocell, osrc, ofl = cat(occ_cols), cat(occ_step), cat(occ_cell), cat(occ_src), cat(occ_flow)
 
-    def atom_cols(a: Atom) -> np.ndarray:
-        inside = np.isin(ocell, list(problem.regions[a.region]))
-        return inside & (os_ == h2) if a.kind == "final" else inside
+    def atom_cols(a: Atom, entries: bool = True) -> np.ndarray:
+        """Arcs that make ``a`` true: into R at the last layer (final), or *entering* R (visit).
+
+        Counting entries rather than every sub-step spent in R matters for the
+        LP bound: otherwise a tenth of a robot waiting ten sub-steps in R
+        would cover ``visit(R)``. Every trajectory that visits R enters it
+        (M_0 is not counted, so a robot starting in R enters at sub-step 1).
+        """
+        cells = list(problem.regions[a.region])
+        inside = np.isin(ocell, cells)
+        if a.kind == "final":
+            return inside & (os_ == h2)
+        if not entries:
+            return inside
+        return inside & ((os_ == 1) | ~np.isin(osrc, cells))
 
     for group in covers:
         mask = np.zeros(len(oc), dtype=bool)
@@ -412,6 +434,7 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
                 b.add_row((np.concatenate([[y], oc[mask]]), np.concatenate([[1.0], -np.ones(int(mask.sum()))])),
                           upper=0, name=f"link_{a.kind}_{a.region}_up")
             if -1 in polarity[a]:  # y = 0 forces every real flow out of the region, layer by layer
+                mask = atom_cols(a, entries=False)
                 for fi in np.unique(ofl[mask]):
                     for s in np.unique(os_[mask & (ofl == fi)]):
                         sel = mask & (ofl == fi) & (os_ == s)
@@ -760,7 +783,7 @@ class CompactILP:
         res = backend.solve(
             milp,
             SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose,
-                          mip_start=start, progress=progress),
+                          mip_start=start, progress=progress, params={"highs": HIGHS_PARAMS}),
         )
         stats = SolveStats(
             engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,

@@ -10,6 +10,9 @@ from .base import Backend, SolverOptions, SolverResult
 # name -> "module:class"; imported only when asked for, so optional extras stay optional.
 BACKENDS: dict[str, str] = {
     "highs": "opaqueplan.solvers.highs:HighsBackend",
+    "cpsat": "opaqueplan.solvers.cpsat:CpSatBackend",
+    "scip": "opaqueplan.solvers.scip:ScipBackend",
+    "gurobi": "opaqueplan.solvers.gurobi:GurobiBackend",
 }
 
 

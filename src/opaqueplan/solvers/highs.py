@@ -47,6 +47,25 @@ def new_highs():
     return h
 
 
+def _report_progress(h, report) -> None:
+    """Call ``report`` on every new incumbent and whenever the dual bound moves."""
+    last: dict[str, float] = {}
+
+    def emit(event) -> None:
+        out = event.data_out
+        incumbent = float(out.mip_primal_bound) if np.isfinite(out.mip_primal_bound) else None
+        bound = float(out.mip_dual_bound) if np.isfinite(out.mip_dual_bound) else None
+        if last.get("incumbent") == incumbent and last.get("bound") == bound:
+            return
+        last.update(incumbent=incumbent, bound=bound)
+        gap = float(out.mip_gap) if incumbent is not None and np.isfinite(out.mip_gap) else None
+        report({"incumbent": incumbent, "bound": bound, "gap": gap, "time": float(out.running_time),
+                "nodes": int(out.mip_node_count)})
+
+    h.cbMipImprovingSolution.subscribe(emit)
+    h.cbMipLogging.subscribe(emit)  # bound changes are seen at the log lines
+
+
 class HighsBackend:
     name = "highs"
 
@@ -70,6 +89,9 @@ class HighsBackend:
         if options.mip_gap is not None:
             h.setOptionValue("mip_rel_gap", float(options.mip_gap))
         h.setOptionValue("random_seed", int(options.seed))
+        for key, value in options.params.get(self.name, {}).items():
+            if h.setOptionValue(key, value) != highspy.HighsStatus.kOk:
+                raise SolverError(f"highs: cannot set option {key!r} to {value!r}")
         A = milp.A.tocsc()
         # The flat passModel overload is far faster than building highspy expressions.
         status = h.passModel(
@@ -92,11 +114,12 @@ class HighsBackend:
         if status != highspy.HighsStatus.kOk:
             raise SolverError(f"highs: the model was refused ({status.name})")
         if options.mip_start is not None:
-            h.setSolution(highspy.HighsSolution())  # reset
-            sol = highspy.HighsSolution()
-            sol.col_value = list(np.asarray(options.mip_start, dtype=float))
-            sol.value_valid = True
-            h.setSolution(sol)
+            # A sparse start: HiGHS completes and checks it, so only the nonzeros are passed.
+            start = np.asarray(options.mip_start, dtype=float)
+            nz = np.flatnonzero(start).astype(np.int32)
+            h.setSolution(len(nz), nz, start[nz])
+        if options.progress is not None:
+            _report_progress(h, options.progress)
         return h
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:

@@ -1,0 +1,109 @@
+"""OR-Tools CP-SAT (optional extra ``opaqueplan[cpsat]``).
+
+CP-SAT needs integer data: the models here have integer coefficients and
+bounds, objectives with at most a few decimals are scaled to integers,
+and an unbounded integer column gets a large finite domain. Continuous
+columns are refused.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import SolverError
+from ..milp import MILP
+from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, relative_gap
+
+BIG = 10**9  # stands for an infinite column bound
+OBJ_DECIMALS = 6
+
+STATUS = {"OPTIMAL": OPTIMAL, "FEASIBLE": TIME_LIMIT, "INFEASIBLE": INFEASIBLE, "MODEL_INVALID": ERROR,
+          "UNKNOWN": TIME_LIMIT}
+
+
+def _integral(values: np.ndarray, what: str) -> np.ndarray:
+    finite = values[np.isfinite(values)]
+    if np.any(np.abs(finite - np.round(finite)) > 1e-9):
+        raise SolverError(f"cpsat: {what} must be integers for CP-SAT (use --solver highs)")
+    return values
+
+
+class CpSatBackend:
+    name = "cpsat"
+
+    def available(self) -> bool:
+        try:
+            from ortools.sat.python import cp_model  # noqa: F401
+        except ImportError:
+            return False
+        return True
+
+    def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
+        from ortools.sat.python import cp_model
+
+        if not milp.integrality.all():
+            raise SolverError("cpsat: the model has continuous columns; CP-SAT handles integer models only")
+        _integral(milp.A.data, "constraint coefficients")
+        _integral(np.concatenate([milp.row_lower, milp.row_upper, milp.col_lower, milp.col_upper]), "bounds")
+        scale = 1
+        while scale < 10**OBJ_DECIMALS and np.any(np.abs(milp.c * scale - np.round(milp.c * scale)) > 1e-9):
+            scale *= 10
+        t0 = time.perf_counter()
+        m = cp_model.CpModel()
+        lo = np.where(np.isfinite(milp.col_lower), milp.col_lower, -BIG).astype(np.int64)
+        hi = np.where(np.isfinite(milp.col_upper), milp.col_upper, BIG).astype(np.int64)
+        xs = [m.new_int_var(int(a), int(b), f"x{j}") for j, (a, b) in enumerate(zip(lo, hi))]
+        A = milp.A.tocsr()
+        for i in range(milp.n_rows):
+            s, e = A.indptr[i], A.indptr[i + 1]
+            expr = sum(int(round(v)) * xs[j] for j, v in zip(A.indices[s:e], A.data[s:e]))
+            rl, ru = milp.row_lower[i], milp.row_upper[i]
+            m.add_linear_constraint(expr, int(rl) if np.isfinite(rl) else -BIG * len(xs),
+                                    int(ru) if np.isfinite(ru) else BIG * len(xs))
+        coef = np.round(milp.c * scale).astype(np.int64)
+        nz = np.flatnonzero(coef)
+        m.minimize(sum(int(coef[j]) * xs[j] for j in nz))
+        if options.mip_start is not None:
+            for j, v in enumerate(np.asarray(options.mip_start, dtype=float)):
+                m.add_hint(xs[j], int(round(v)))
+        solver = cp_model.CpSolver()
+        prm = solver.parameters
+        if options.time_limit is not None:
+            prm.max_time_in_seconds = float(options.time_limit)
+        # CP-SAT's portfolio wants several workers; the number of cores is a fair default.
+        prm.num_workers = int(options.threads) if options.threads else 2
+        if options.mip_gap is not None:
+            prm.relative_gap_limit = float(options.mip_gap)
+        prm.random_seed = int(options.seed)
+        prm.log_search_progress = bool(options.verbose)
+        for key, value in options.params.get(self.name, {}).items():
+            setattr(prm, key, value)
+        callback = None
+        if options.progress is not None:
+            report = options.progress
+            offset = float(milp.offset)
+
+            class Progress(cp_model.CpSolverSolutionCallback):
+                def on_solution_callback(self) -> None:
+                    inc = self.objective_value / scale + offset
+                    bnd = self.best_objective_bound / scale + offset
+                    report({"incumbent": inc, "bound": bnd, "gap": relative_gap(inc, bnd),
+                            "time": self.wall_time, "nodes": None})
+
+            callback = Progress()
+        code = solver.solve(m, callback)
+        raw = solver.status_name(code)
+        status = STATUS.get(raw, ERROR)
+        has_x = code in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+        x = np.array([solver.value(v) for v in xs], dtype=float) if has_x else None
+        if status == TIME_LIMIT and has_x:
+            status = FEASIBLE
+        objective = float(solver.objective_value) / scale + float(milp.offset) if has_x else None
+        bound = float(solver.best_objective_bound) / scale + float(milp.offset) if has_x or code == 0 else None
+        return SolverResult(
+            status=status, raw_status=raw, x=x, objective=objective, bound=bound,
+            gap=relative_gap(objective, bound) if has_x else None, time=time.perf_counter() - t0,
+            nodes=int(solver.num_branches),
+        )
