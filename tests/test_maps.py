@@ -259,3 +259,13 @@ def test_cli_reports_a_missing_image_in_one_line(tmp_path, cli):
     r = cli("solve", sc)
     assert r.code == 2
     assert r.err.count("\n") == 1 and "workspace.ros_map: image not found" in r.err and "lost.pgm" in r.err
+
+
+def test_benchmark_scen_cells_are_free_on_their_map():
+    """x is the column and y the row: every start and goal of a real .scen lands on a free cell."""
+    maps = Path(__file__).parents[1] / "examples" / "maps"
+    ws = read_movingai_map(maps / "random-32-32-10.map")
+    lines = [ln.split("\t") for ln in (maps / "random-32-32-10-even-10.scen").read_text().splitlines()[1:]]
+    cells = [(int(f[4]), int(f[5])) for f in lines] + [(int(f[6]), int(f[7])) for f in lines]
+    assert len(cells) == 180 and all(xy in ws.coord_index for xy in cells)
+    assert read_movingai_scen(maps / "random-32-32-10-even-10.scen", 3, size=(32, 32)) == [(15, 9), (11, 30), (8, 1)]
