@@ -269,3 +269,20 @@ def test_benchmark_scen_cells_are_free_on_their_map():
     cells = [(int(f[4]), int(f[5])) for f in lines] + [(int(f[6]), int(f[7])) for f in lines]
     assert len(cells) == 180 and all(xy in ws.coord_index for xy in cells)
     assert read_movingai_scen(maps / "random-32-32-10-even-10.scen", 3, size=(32, 32)) == [(15, 9), (11, 30), (8, 1)]
+
+
+@pytest.mark.parametrize(
+    ("name", "cells", "cost"),
+    [("random-32-32-10", 922, 27), ("depot", 306, 12), ("warehouse", 5699, 100)],
+)
+def test_showcase_scenarios_solve_and_their_saved_plans_verify(name, cells, cost):
+    from opaqueplan import Plan, solve, verify
+
+    root = Path(__file__).parents[1] / "examples"
+    p = load(root / f"{name}.yaml")
+    assert p.workspace.n_cells == cells
+    plan = solve(p, engine="search")
+    assert plan.cost == cost and plan.report.ok
+    saved = Plan.load(root / "plans" / f"{name}.json", p)
+    report = verify(p.replace(horizon=saved.horizon), saved)
+    assert report.ok and report.cost == cost
