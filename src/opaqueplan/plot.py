@@ -315,7 +315,7 @@ def _outline(cv: Canvas, cells: Sequence[int], colour: str, lw: float, offset: f
             cv.ax.add_patch(Circle((x, y), 0.6 + offset, fill=False, ec=colour, lw=lw, ls=":", zorder=6))
         else:
             # On a large map a cell is a few pixels: outline a wider square so the estimate stands out.
-            d = (0.46 if not cv.compact else 1.1) - offset
+            d = (1.1 if _cell_scale(cv.problem) > 60 else 0.46) - offset
             cv.ax.add_patch(Rectangle((x - d, y - d), 2 * d, 2 * d, fill=False, ec=colour, lw=lw, ls=(0, (1.5, 1)),
                                       zorder=6))
 
