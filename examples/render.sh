@@ -7,7 +7,7 @@ plans=examples/plans
 mkdir -p "$out" "$plans"
 opaqueplan example paper --show > "$plans/paper.yaml"
 opaqueplan example paper -e paper-ilp --json "$plans/paper.json" --plot "$out/paper-example-1.png" --force -q
-opaqueplan example paper-both -e paper-ilp --plot "$out/paper-both.png" --force -q
+python examples/fig3.py "$out/paper-fig3.png"
 opaqueplan animate "$plans/paper.yaml" "$plans/paper.json" -o "$out/paper-example-1.gif" --force
 for s in random-32-32-10 warehouse depot; do
     opaqueplan solve "examples/$s.yaml" -e search --json "$plans/$s.json" --plot "$out/$s.png" --force

@@ -178,3 +178,13 @@ def test_without_matplotlib_the_cli_says_so_before_solving(tmp_path, cli, paper_
     assert r.err == "error: --plot: drawing needs matplotlib: pip install 'opaqueplan[plot]'\n"
     r = cli("plot", sc, "-o", tmp_path / "y.png")
     assert r.code == 2 and "--output: drawing needs matplotlib" in r.err
+
+
+def test_panels_like_fig3(tmp_path, paper_plan):
+    from opaqueplan.plot import save_panels
+
+    p, plan = paper_plan
+    q = paper_problem(secret=("r1", "r2"))
+    save_panels([(p, plan, "(a)"), (q, solve(q, engine="paper-ilp"), "(c)")], tmp_path / "fig3.png")
+    w, h = _size(tmp_path / "fig3.png")
+    assert w > 1.2 * h and w > 900

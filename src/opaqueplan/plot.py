@@ -374,11 +374,9 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
     return cv
 
 
-def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: float) -> None:
-    from matplotlib.lines import Line2D
+def _map_handles(problem: Problem, styles: list[RegionStyle]) -> list[Any]:
     from matplotlib.patches import Patch
 
-    problem, ax = cv.problem, cv.ax
     handles: list[Any] = []
     role_text = {"visit": "visit", "avoid": "avoid", "final": "final", "other": "region"}
     for st in styles:
@@ -390,6 +388,14 @@ def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: fl
         handles.append(Patch(fc=UNOBS_COLOUR, ec="#666666", hatch="///", label="unobservable"))
     if problem.workspace.rows is not None:
         handles.append(Patch(fc=OBSTACLE_COLOUR, ec=OBSTACLE_COLOUR, label="obstacle"))
+    return handles
+
+
+def _plan_handles(problem: Problem, plan: Plan | None, markers: bool = True) -> list[Any]:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles: list[Any] = []
     index = {r: i for i, r in enumerate(problem.robots)}
     for r in plan.robots if plan is not None else ():
         c = robot_colour(index[r.name])
@@ -402,12 +408,20 @@ def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: fl
             shown = ", ".join(est) if len(est) <= 4 else f"{len(est)} cells"
             handles.append(Patch(fc="none", ec=c, ls=":", lw=1.8, label=f"intruder's {what} estimate of {r.name}: "
                                  f"{{{shown}}}"))
+    if not markers:
+        return handles
     handles.append(Line2D([], [], ls="", marker="o", ms=8, mfc="#777777", mec="white", label="start"))
     handles.append(Line2D([], [], ls="", marker="*", ms=11, mfc="#777777", mec="white", label="final"))
     if plan is not None and any(r.twin is not None for r in plan.robots):
         what = "twin start" if plan.hide == "initial" else "twin final"
         mk = "o" if plan.hide == "initial" else "*"
         handles.append(Line2D([], [], ls="", marker=mk, ms=10, mfc="white", mec="#777777", mew=1.5, label=what))
+    return handles
+
+
+def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: float) -> None:
+    problem, ax = cv.problem, cv.ax
+    handles = _map_handles(problem, styles) + _plan_handles(problem, plan)
     ws = problem.workspace
     wide = ws.rows is not None and ws.cols is not None and ws.cols / ws.rows > 1.6
     if wide:
@@ -415,6 +429,38 @@ def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: fl
                   fontsize=8, frameon=False)
     else:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+
+
+def save_panels(panels: Sequence[tuple[Problem, Plan, str]], path: str | Path, *, dpi: int = 100) -> None:
+    """Several plans on the same workspace side by side, like the paper's Fig. 3 (a), (b), (c).
+
+    ``panels`` holds ``(problem, plan, title)``; each panel gets its robots'
+    legend below it, and the regions are listed once, at the bottom.
+    """
+    path = Path(path)
+    check_format(path)
+    plt = _pyplot()
+    n = len(panels)
+    w, h = figure_size(panels[0][0])
+    fig, axes = plt.subplots(1, n, figsize=(0.62 * w * n, 0.8 * h + 2.0), dpi=dpi, layout="constrained",
+                             squeeze=False)
+    for ax, (problem, plan, title) in zip(axes[0], panels):
+        draw(problem, plan, ax, title=title, legend=False)
+        ax.legend(handles=_plan_handles(problem, plan, markers=False), loc="upper center",
+                  bbox_to_anchor=(0.5, -0.1), fontsize=8, frameon=False)
+    problem, plan = panels[-1][0], panels[-1][1]
+    handles = _map_handles(problem, region_styles(problem)) + _plan_handles(problem, plan)[-3:]
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(5, len(handles)), fontsize=8, frameon=False)
+
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower())
+        if path.suffix.lower() == ".png":
+            _shrink_png(tmp)
+
+    try:
+        write_atomic(path, write)
+    finally:
+        plt.close(fig)
 
 
 def plot_title(problem: Problem, plan: Plan | None) -> str:
