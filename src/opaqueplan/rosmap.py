@@ -283,7 +283,9 @@ def read_ros_map(
     if not image.exists():
         raise ScenarioError(f"{key}: image not found: {str(image)!r} (named by 'image' in {str(path)!r})")
     alpha = None
-    if image.suffix.lower() in (".pgm", ".pnm") or image.read_bytes()[:2] in (b"P5", b"P2"):
+    with image.open("rb") as f:
+        magic = f.read(2)
+    if image.suffix.lower() in (".pgm", ".pnm") or magic in (b"P5", b"P2"):
         pixels, maxval = read_pgm(image, key)
     else:
         pixels, maxval, alpha = _read_other_image(image, key)
