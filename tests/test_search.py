@@ -277,3 +277,21 @@ def test_cli_prints_the_reason_and_exits_1(cli, write):
     assert "error: no plan within horizon 3: final region G is cut off from every robot by forbidden cells (X)" in r.err
     r = cli("solve", path)
     assert r.code == 1 and "engine auto: using search" in r.out and "cut off" in r.err
+
+
+def test_too_many_atoms_is_a_clear_error():
+    from opaqueplan.errors import EngineError
+
+    ws = Workspace.grid(4, 4)
+    regions = {f"R{i}": [ws.cells[i]] for i in range(15)}
+    task = " & ".join(f"visit(R{i})" for i in range(15))
+    p = Problem.create(ws, {"r1": "s1"}, regions, task, horizon=2)
+    with pytest.raises(EngineError, match="15 relevant atoms; at most 14"):
+        opaqueplan.solve(p, engine="search")
+    assert pick_engine(p, "auto") != "search"
+
+
+def test_cli_horizon_auto_reports_the_horizon_used(cli):
+    r = cli("example", "paper", "--horizon", "auto")
+    assert r.code == 0
+    assert "engine auto: using search" in r.out and "status optimal, cost 6, horizon 4, engine search" in r.out

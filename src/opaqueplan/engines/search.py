@@ -48,8 +48,11 @@ from .base import EngineResult, SolveOptions
 
 #: Above this many cells a secret robot's pair index uses sorted arrays instead of a dense n*n map.
 DENSE_PAIR_LIMIT = 1 << 24
-#: Most atoms the combination step accepts (its tables have 2**atoms entries per robot).
-MAX_ATOMS = 16
+#: Most atoms the combination step accepts (its tables have 2**atoms entries per robot, and
+#: combining two tables costs up to 4**atoms).
+MAX_ATOMS = 14
+#: Most atoms for which ``engine: auto`` picks search.
+AUTO_MAX_ATOMS = 12
 
 
 # -- the problem, compiled once for every horizon --------------------------------------------
@@ -195,7 +198,9 @@ def atoms_of(problem: Problem) -> tuple[Atom, ...]:
     return atoms(problem.task)
 
 
-def _drop_irrelevant(vis: list[Atom], fin: list[Atom], table: np.ndarray):
+def _drop_irrelevant(
+    vis: list[Atom], fin: list[Atom], table: np.ndarray
+) -> tuple[list[Atom], list[Atom], np.ndarray]:
     """Remove atoms the truth table does not depend on (fewer masks, same optima)."""
     bits = len(vis) + len(fin)
     keep = []
@@ -310,7 +315,9 @@ class RobotDP:
     cost, so any earlier layer can be restored to rebuild a path.
     """
 
-    def __init__(self, model: Model, robots: list[int] | int, secret: bool, starts: list[int] | None = None) -> None:
+    def __init__(
+        self, model: Model, robots: list[int] | int, secret: bool, starts: list[int] | None = None
+    ) -> None:
         self.m = model
         self.robots = [robots] if isinstance(robots, int) else list(robots)
         self.paired = secret
@@ -714,7 +721,7 @@ def fits(problem: Problem) -> bool:
     """True when the search engine suits ``problem`` (few atoms, a state space that fits in memory)."""
     from ..spec import atoms
 
-    if len(atoms(problem.task)) > MAX_ATOMS:
+    if len(atoms(problem.task)) > AUTO_MAX_ATOMS:
         return False
     return estimate_states(problem) <= AUTO_STATE_LIMIT
 
@@ -780,7 +787,10 @@ class Solver:
         cost, entries = combine([t[0] for t in tabs], self.model.truth, self.model.inf)
         return cost, entries, tabs
 
-    def plan(self, h: int, entries: list[int], tabs) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
+    def plan(
+        self, h: int, entries: list[int], tabs: list[tuple[np.ndarray, np.ndarray]]
+    ) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
+        """Paths (and twins of secret robots) of the chosen table entries at horizon h."""
         paths, twins = [], {}
         for j, e in enumerate(entries):
             dp, _ = self.where[j]
