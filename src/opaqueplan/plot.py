@@ -159,7 +159,8 @@ def figure_size(problem: Problem) -> tuple[float, float]:
     ws = problem.workspace
     if ws.rows is None or ws.cols is None:
         return (7.5, 6.0)
-    width = min(16.0, max(6.5, ws.cols * 0.11 + 3.5))
+    wide = ws.cols / ws.rows > 1.6  # the legend goes below; give the map the room beside it
+    width = min(16.0, max(9.0 if wide else 6.5, ws.cols * 0.11 + 3.5))
     height = width * ws.rows / ws.cols
     legend = 1.6 if ws.cols / ws.rows > 1.6 else 0.0
     return (width + (0.0 if legend else 2.4), max(3.5, height + legend + 0.6))
