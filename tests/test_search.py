@@ -48,7 +48,7 @@ def test_paper_plan_hides_r1_among_two_final_cells():
 def test_auto_engine_is_search_on_the_paper_example():
     assert pick_engine(paper_problem(), "auto") == "search"
     assert pick_engine(paper_problem(), "paper-ilp") == "paper-ilp"
-    assert estimate_states(paper_problem(secret=())) == 16 * 2 * 16  # 4 visit atoms, 2 starts, 16 cells
+    assert estimate_states(paper_problem(secret=())) == 8 * 2 * 16  # 3 visit atoms (P5 is avoided), 2 starts, 16 cells
 
 
 # -- general formulas -------------------------------------------------------------------------

@@ -695,13 +695,15 @@ def estimate_states(problem: Problem) -> int:
 
     >>> from opaqueplan.examples import paper_problem
     >>> estimate_states(paper_problem(secret=("r1",)))
-    1936
+    968
     """
     from ..spec import atoms
 
     net = problem.net
     n = net.n_places
-    a = len({x for x in atoms(problem.task) if x.kind == "visit"})
+    # visit atoms over forbidden cells never hold and take no mask bit
+    banned = problem.forbidden
+    a = len({x for x in atoms(problem.task) if x.kind == "visit" and not problem.regions[x.region] <= banned})
     M = 1 << min(a, 40)
     into = np.full(n, -1, dtype=np.int64)
     into[net.dst] = net.label_id
