@@ -244,12 +244,20 @@ class _PairIndex:
         self.twin = np.zeros(0, dtype=np.int64)  # twin cell of each pair (the real one if not paired)
 
     def _added(self, new: np.ndarray) -> None:
-        self.codes = np.concatenate([self.codes, new])
+        # buffers grow by doubling; codes/slot/real/twin are views of their used part
+        old, count = len(self.codes), len(self.codes) + len(new)
+        if not hasattr(self, "_buf") or count > len(self._buf[0]):
+            cap = max(count, 2 * old, 256)
+            buf = [np.empty(cap, dtype=np.int64) for _ in range(4)]
+            if hasattr(self, "_buf"):
+                for b, o in zip(buf, self._buf):
+                    b[:old] = o[:old]
+            self._buf = buf
         sl, rest = np.divmod(new, self.stride)
         r, t = np.divmod(rest, self.n) if self.paired else (rest, rest)
-        self.slot = np.concatenate([self.slot, sl])
-        self.real = np.concatenate([self.real, r])
-        self.twin = np.concatenate([self.twin, t])
+        for b, part in zip(self._buf, (new, sl, r, t)):
+            b[old:count] = part
+        self.codes, self.slot, self.real, self.twin = (b[:count] for b in self._buf)
 
     def __len__(self) -> int:
         return len(self.codes)
@@ -576,25 +584,32 @@ class RobotDP:
 
     def path(self, layer: int, state: int) -> tuple[list[int], list[int] | None]:
         """Real path (and twin path, if secret) of ``layer + 1`` cells ending in ``state``."""
+        return self.paths(layer, [state])[0]
+
+    def paths(self, layer: int, states: list[int]) -> list[tuple[list[int], list[int] | None]]:
+        """:meth:`path` for several end states at once: one backward pass over the undo log."""
         M = self.M
         V = self.costs_at(layer)
-        real, twin = [], []
-        x = int(state)
+        xs = [int(x) for x in states]
+        cells: list[list[tuple[int, int]]] = [[] for _ in xs]
         for k in range(layer, 0, -1):
-            v = V[x]
-            pair, mask = divmod(x, M)
-            r, t = int(self.index.real[pair]), int(self.index.twin[pair])
-            real.append(r)
-            twin.append(t)
+            now = []
+            for i, x in enumerate(xs):
+                pair, mask = divmod(x, M)
+                r, t = int(self.index.real[pair]), int(self.index.twin[pair])
+                cells[i].append((r, t))
+                now.append((V[x], int(self.index.slot[pair]), r, t, mask))
             ct, co = self.log[k - 1]
             V[ct] = co
-            x = self._predecessor(V, k, int(self.index.slot[pair]), r, t, mask, v)
-        pair = x // M
-        real.append(int(self.index.real[pair]))
-        twin.append(int(self.index.twin[pair]))
-        real.reverse()
-        twin.reverse()
-        return real, (twin if self.paired else None)
+            xs = [self._predecessor(V, k, slot, r, t, mask, v) for v, slot, r, t, mask in now]
+        out = []
+        for i, x in enumerate(xs):
+            pair = x // M
+            cells[i].append((int(self.index.real[pair]), int(self.index.twin[pair])))
+            cells[i].reverse()
+            real = [c for c, _ in cells[i]]
+            out.append((real, [t for _, t in cells[i]] if self.paired else None))
+        return out
 
     def _predecessor(self, V: np.ndarray, k: int, slot: int, r: int, t: int, mask: int, v: float) -> int:
         """A state at layer k-1 from which sub-step k reaches (r, t, mask) at cost exactly v."""
@@ -793,14 +808,14 @@ class Solver:
         self, h: int, entries: list[int], tabs: list[tuple[np.ndarray, np.ndarray]]
     ) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
         """Paths (and twins of secret robots) of the chosen table entries at horizon h."""
-        paths, twins = [], {}
-        for j, e in enumerate(entries):
-            dp, _ = self.where[j]
-            real, twin = dp.path(2 * h, int(tabs[j][1][e]))
-            paths.append(tuple(real))
-            if twin is not None:
-                twins[j] = tuple(twin)
-        return tuple(paths), twins
+        found: dict[int, tuple[list[int], list[int] | None]] = {}
+        for dp in self.programs:  # one backward pass per program for all its robots
+            mine = [j for j in range(len(entries)) if self.where[j][0] is dp]
+            for j, pt in zip(mine, dp.paths(2 * h, [int(tabs[j][1][entries[j]]) for j in mine])):
+                found[j] = pt
+        paths = tuple(tuple(found[j][0]) for j in range(len(entries)))
+        twins = {j: tuple(found[j][1]) for j in range(len(entries)) if found[j][1] is not None}
+        return paths, twins
 
     def n_states(self) -> int:
         return sum(d.states_seen for d in self.programs)
