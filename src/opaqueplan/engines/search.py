@@ -18,8 +18,9 @@ rises from one sub-step to the next, and only states whose cost fell in the
 last two sub-steps (the dynamics alternate between unobservable and
 observable sub-steps) can lower anything. Work is therefore proportional to
 the number of cost improvements, not to ``states x layers``, and the same
-program answers every horizon at once: an empty frontier proves that no
-larger horizon can lower any cost (the stopping rule of ``horizon: auto``).
+program answers every horizon at once; the frontier's least costs bound
+what any larger horizon can still gain (the stopping rule of ``horizon:
+auto``, see :mod:`opaqueplan.horizon`).
 States are numpy arrays (flat ``pair * M + mask`` indices), relaxations are
 vectorised scatter-minima, and paths (and twins) are rebuilt from an undo
 log of the cost changes.
@@ -46,7 +47,7 @@ from ..problem import Problem
 from ..spec import And, Atom, Const, Formula, Implies, Not, Or
 from .base import EngineResult, SolveOptions
 
-#: Above this many cells a secret robot's pair index uses sorted arrays instead of a dense n*n map.
+#: Above this many codes (slots x cells x twin cells) a pair index uses sorted arrays, not a dense map.
 DENSE_PAIR_LIMIT = 1 << 24
 #: Most atoms the combination step accepts (its tables have 2**atoms entries per robot, and
 #: combining two tables costs up to 4**atoms).
@@ -137,7 +138,9 @@ def compile_problem(problem: Problem) -> Model:
     for i, at in enumerate(fin):
         fbits[list(problem.regions[at.region])] |= 1 << i
     w = np.asarray(problem.weights, dtype=float)
-    integral = bool(np.all(w == np.round(w))) and float(w.max(initial=0)) < 1 << 20
+    # int32 costs are exact and fast while no path cost can reach the sentinel 2**30
+    hmax = problem.horizon or problem.max_horizon or 64
+    integral = bool(np.all(w == np.round(w))) and float(w.max(initial=0)) * 2 * max(hmax, 64) < 1 << 29
     dtype = np.int32 if integral else np.float64
     inf = float(1 << 30) if integral else np.inf
     model = Model(problem, n, tuple(vis), tuple(fin), vbits, fbits, live, forbidden, integral, dtype, inf)
