@@ -139,8 +139,8 @@ def compile_problem(problem: Problem) -> Model:
         fbits[list(problem.regions[at.region])] |= 1 << i
     w = np.asarray(problem.weights, dtype=float)
     # int32 costs are exact and fast while no path cost can reach the sentinel 2**30
-    hmax = problem.horizon or problem.max_horizon or 64
-    integral = bool(np.all(w == np.round(w))) and float(w.max(initial=0)) * 2 * max(hmax, 64) < 1 << 29
+    hmax = max(problem.horizon or 0, problem.max_horizon or 0, 64)  # explain and auto may scan to 64
+    integral = bool(np.all(w == np.round(w))) and float(w.max(initial=0)) * 2 * hmax < 1 << 29
     dtype = np.int32 if integral else np.float64
     inf = float(1 << 30) if integral else np.inf
     model = Model(problem, n, tuple(vis), tuple(fin), vbits, fbits, live, forbidden, integral, dtype, inf)
