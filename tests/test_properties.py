@@ -21,7 +21,7 @@ from opaqueplan.problem import Problem
 from opaqueplan.workspace import Workspace
 
 #: Engines whose optimum must equal the search engine's (add new exact engines here).
-REFERENCE_ENGINES = ["paper-ilp"]
+REFERENCE_ENGINES = ["paper-ilp", "ilp"]
 
 LABELS = ("column", "row", "cell", "none", "zones", "per_transition")
 SETTINGS = settings(max_examples=400, deadline=None, derandomize=True,

@@ -113,7 +113,12 @@ def _solve_and_show(
     chosen = api.pick_engine(problem, engine)
     if not quiet and engine == "auto":
         console.print(f"engine auto: using {chosen}")
-    options = SolveOptions(solver=solver, time_limit=time_limit)
+    progress = None
+    if not quiet:
+        from .progress import ProgressPrinter
+
+        progress = ProgressPrinter(_console(stderr=True))
+    options = SolveOptions(solver=solver, time_limit=time_limit, progress=progress)
     plan = api.solve(problem, chosen, options=options)
     if json_out is not None:
         write_text_atomic(json_out, plan.to_json() + "\n")

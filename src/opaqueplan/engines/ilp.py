@@ -112,6 +112,11 @@ def _sweep(moves: _Moves, start: np.ndarray, allowed: np.ndarray, final_ok: np.n
     return keep  # type: ignore[return-value]
 
 
+def _pad(values: np.ndarray, fill: float) -> np.ndarray:
+    """``values`` with ``fill`` appended, so that index -1 ("no transition") reads ``fill``."""
+    return np.append(values, fill)
+
+
 def _bool(m: sp.spmatrix) -> sp.csr_matrix:
     m = sp.csr_matrix(m)
     m.data = np.ones_like(m.data)
@@ -318,7 +323,7 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
         """Columns and conservation rows of a single (non-pair) flow over the layer masks."""
         for s in range(1, h2 + 1):
             a, c, t = _layer_arcs(moves, s, layers[s - 1], layers[s])
-            cost = np.where(t >= 0, problem.weights[np.maximum(t, 0)], 0.0) if fl.real else 0.0
+            cost = _pad(problem.weights, 0.0)[t] if fl.real else 0.0
             cols = b.add_cols(
                 len(a), cost=cost, upper=upper, integer=True, kind=np.where(t >= 0, FIRE, WAIT), robot=fl.robot,
                 twin=fl.twin, substep=s, transition=t, cell=c,
@@ -535,10 +540,11 @@ def _add_pair_flow(b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: s
         if s % 2 == 0:  # the same label, or both stay
             ok &= opt_lab[oa] == opt_lab[ob]
         na, nb = opt_dst[oa], opt_dst[ob]
-        ok &= np.asarray(after[na, nb]).ravel() > 0
+        after_coo = after.tocoo()
+        ok &= np.isin(na * n + nb, after_coo.row.astype(np.int64) * n + after_coo.col)
         oa, ob, pair_i, na, nb = oa[ok], ob[ok], pair_i[ok], na[ok], nb[ok]
         t_r, t_t = opt_t[oa], opt_t[ob]
-        cost = np.where(t_r >= 0, problem.weights[np.maximum(t_r, 0)], 0.0)
+        cost = _pad(problem.weights, 0.0)[t_r]
         cols = b.add_cols(
             len(oa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
             twin=False, substep=s, transition=t_r, cell=na,
@@ -597,8 +603,8 @@ def _synchronise(b: MILPBuilder, real: _Flow, twin: _Flow, moves: _Moves, h2: in
     """At every even sub-step, the robot and its twin fire the same label (waits follow: one unit each)."""
     rc, rs, rt = real.cat("cols"), real.cat("substep"), real.cat("trans")
     tc, ts_, tt = twin.cat("cols"), twin.cat("substep"), twin.cat("trans")
-    rl = np.where(rt >= 0, moves.label[np.maximum(rt, 0)], -1)
-    tl = np.where(tt >= 0, moves.label[np.maximum(tt, 0)], -1)
+    rl = _pad(moves.label, -1)[rt]
+    tl = _pad(moves.label, -1)[tt]
     for s in range(2, h2 + 1, 2):
         for e in np.union1d(rl[(rs == s) & (rl >= 0)], tl[(ts_ == s) & (tl >= 0)]):
             r_sel = (rs == s) & (rl == e)
@@ -669,8 +675,8 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
     net = problem.net
     counts = np.rint(np.asarray(x)).astype(np.int64)
     active = np.flatnonzero((counts > 0) & (cm.kind != AUX))
-    source = np.where(cm.transition >= 0, net.src[np.maximum(cm.transition, 0)], cm.cell)
-    tsource = np.where(model.twin_transition >= 0, net.src[np.maximum(model.twin_transition, 0)], model.twin_cell)
+    source = np.where(cm.transition >= 0, _pad(net.src, 0)[cm.transition], cm.cell)
+    tsource = np.where(model.twin_transition >= 0, _pad(net.src, 0)[model.twin_transition], model.twin_cell)
     # (robot, twin) -> per sub-step a list of [source, destination, remaining count, twin source, twin destination]
     arcs: dict[tuple[int, bool], list[list[list[int]]]] = {}
     for col in active:
@@ -775,8 +781,13 @@ class CompactILP:
         milp = model.milp
         notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
         backend = get_backend(options.solver)
+        if model.infeasible_reason is not None:  # the reachability sweeps already prove it
+            stats = SolveStats(engine=self.name, solver=None, raw_status="pruned", build_time=build_time,
+                               n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
+                               notes=tuple(notes))
+            return EngineResult("infeasible", problem.horizon, None, {}, None, stats, (model.infeasible_reason,))
         start = None
-        if self.warm_start and model.infeasible_reason is None:
+        if self.warm_start:
             start, note = _warm_start(problem, model, options)
             notes.append(note)
         progress: Callable[[dict], None] | None = options.progress

@@ -1,7 +1,7 @@
 """OR-Tools CP-SAT (optional extra ``opaqueplan[cpsat]``).
 
-CP-SAT needs integer data: the models here have integer coefficients and
-bounds, objectives with at most a few decimals are scaled to integers,
+CP-SAT needs integer data: the models here have integer coefficients,
+bounds are rounded inwards, objectives with at most a few decimals are scaled to integers,
 and an unbounded integer column gets a large finite domain. Continuous
 columns are refused.
 """
@@ -46,20 +46,23 @@ class CpSatBackend:
         if not milp.integrality.all():
             raise SolverError("cpsat: the model has continuous columns; CP-SAT handles integer models only")
         _integral(milp.A.data, "constraint coefficients")
-        _integral(np.concatenate([milp.row_lower, milp.row_upper, milp.col_lower, milp.col_upper]), "bounds")
+        # With integer columns and coefficients every row value is an integer,
+        # so fractional bounds round inwards without changing the model.
+        row_lo, row_hi = np.ceil(milp.row_lower - 1e-9), np.floor(milp.row_upper + 1e-9)
+        col_lo, col_hi = np.ceil(milp.col_lower - 1e-9), np.floor(milp.col_upper + 1e-9)
         scale = 1
         while scale < 10**OBJ_DECIMALS and np.any(np.abs(milp.c * scale - np.round(milp.c * scale)) > 1e-9):
             scale *= 10
         t0 = time.perf_counter()
         m = cp_model.CpModel()
-        lo = np.where(np.isfinite(milp.col_lower), milp.col_lower, -BIG).astype(np.int64)
-        hi = np.where(np.isfinite(milp.col_upper), milp.col_upper, BIG).astype(np.int64)
+        lo = np.where(np.isfinite(col_lo), col_lo, -BIG).astype(np.int64)
+        hi = np.where(np.isfinite(col_hi), col_hi, BIG).astype(np.int64)
         xs = [m.new_int_var(int(a), int(b), f"x{j}") for j, (a, b) in enumerate(zip(lo, hi))]
         A = milp.A.tocsr()
         for i in range(milp.n_rows):
             s, e = A.indptr[i], A.indptr[i + 1]
             expr = sum(int(round(v)) * xs[j] for j, v in zip(A.indices[s:e], A.data[s:e]))
-            rl, ru = milp.row_lower[i], milp.row_upper[i]
+            rl, ru = row_lo[i], row_hi[i]
             m.add_linear_constraint(expr, int(rl) if np.isfinite(rl) else -BIG * len(xs),
                                     int(ru) if np.isfinite(ru) else BIG * len(xs))
         coef = np.round(milp.c * scale).astype(np.int64)

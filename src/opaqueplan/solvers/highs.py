@@ -63,7 +63,7 @@ def _report_progress(h, report) -> None:
                 "nodes": int(out.mip_node_count)})
 
     h.cbMipImprovingSolution.subscribe(emit)
-    h.cbMipLogging.subscribe(emit)  # bound changes are seen at the log lines
+    h.cbMipInterrupt.subscribe(emit)  # polled often during the search: bound changes show here
 
 
 class HighsBackend:

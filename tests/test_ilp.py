@@ -1,0 +1,181 @@
+"""The compact ILP engine: reference optima, both twin models, general formulas, decoding, limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import opaqueplan
+from opaqueplan.engines import SolveOptions, get_engine
+from opaqueplan.engines import ilp as ilp_mod
+from opaqueplan.errors import EngineError, InfeasibleError
+from opaqueplan.examples import REFERENCE, paper_problem
+from opaqueplan.milp import AUX, FIRE
+from opaqueplan.observation import ObservationModel
+from opaqueplan.problem import Problem
+from opaqueplan.workspace import Workspace
+
+
+@pytest.fixture
+def forced(monkeypatch):
+    """``forced("split")``: make the engine use that twin model, without a warm start."""
+
+    def force(model: str) -> None:
+        real = ilp_mod.formulate
+        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto": real(p, model))
+        monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
+
+    return force
+
+
+@pytest.mark.parametrize("model", ["auto", "pair", "split"])
+@pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: r.name)
+def test_reference_optima(ref, model, forced):
+    forced(model)
+    if ref.optimum is None:
+        with pytest.raises(InfeasibleError, match="no plan within horizon 3"):
+            opaqueplan.solve(ref.problem(), engine="ilp")
+        return
+    plan = opaqueplan.solve(ref.problem(), engine="ilp")
+    assert plan.status == "optimal"
+    assert plan.cost == ref.optimum
+    assert plan.report.ok
+    for name in ref.secret:
+        assert len(plan.robot(name).intruder_estimate) >= 2
+
+
+def test_model_is_far_smaller_than_ilp_10():
+    problem = paper_problem(secret=("r1", "r2"))
+    compact = ilp_mod.build(problem)
+    from opaqueplan.engines import paper_ilp
+
+    assert compact.n_cols * 5 < paper_ilp.build(problem).n_cols == 2052
+    assert set(np.unique(compact.columns.kind)) <= {0, 1, 2, 3}
+
+
+def test_forbidden_cells_are_not_in_the_real_network_but_twins_may_enter():
+    problem = paper_problem(secret=("r1",))
+    model = ilp_mod.formulate(problem, "split")
+    cm = model.milp.columns
+    real = (cm.kind != AUX) & ~cm.twin
+    assert not np.isin(cm.cell[real], list(problem.forbidden)).any()
+    twin = cm.twin & (cm.kind != AUX)
+    assert np.isin(cm.cell[twin], list(problem.forbidden)).any()
+
+
+def test_merged_robots_are_split_into_paths_from_their_own_starts():
+    ws = Workspace.grid(3, 4)
+    problem = Problem.create(ws, robots={"a": "s1", "b": "s1", "c": "s12"}, regions={"G": ["s6"], "H": ["s7"]},
+                             task="final(G) & final(H)", horizon=4)
+    model = ilp_mod.formulate(problem)
+    assert model.merged == (0, 1, 2)
+    assert model.milp.col_upper.max() == 3  # one integer flow carries all three
+    plan = opaqueplan.solve(problem, engine="ilp")
+    assert plan.cost == 4  # s1 -> s6 (2 moves) and s12 -> s7 (2 moves); the other robot at s1 waits
+    assert [plan.robot(r).start for r in "abc"] == ["s1", "s1", "s12"]
+    assert plan.report.ok
+
+
+def test_decode_goes_through_the_column_map():
+    problem = paper_problem(secret=("r1",))
+    model = ilp_mod.formulate(problem)
+    plan = opaqueplan.solve(problem, engine="paper-ilp")
+    paths = [tuple(problem.workspace.index[c] for c in plan.robot(r).path) for r in problem.robots]
+    twins = {0: tuple(problem.workspace.index[c] for c in plan.robot("r1").twin.path)}
+    x = ilp_mod.encode(problem, model, paths, twins)
+    assert x is not None  # the paper-ilp optimum is a point of the compact model ...
+    assert model.milp.c @ x == plan.cost  # ... with the same cost
+    back, back_twins = ilp_mod.decode(problem, model, x)
+    assert back == paths and back_twins == twins
+    assert (model.milp.columns.kind[x > 0.5] <= FIRE + 2).all()
+
+
+@pytest.mark.parametrize(
+    ("task", "expected"),
+    [
+        ("final(P4) -> visit(P1)", 0.0),  # nobody ends in P4: true without moving
+        ("!(final(P4) | final(P6)) & (visit(P1) | !visit(P2))", 0.0),
+        ("(final(P6) & !visit(P5)) | final(P3)", 2.0),  # r2: s16 -> s15 -> s11, avoiding s12
+        ("visit(P1) & !final(P1) & final(P4)", None),
+    ],
+)
+def test_general_formulas_match_search(task, expected):
+    base = paper_problem(secret=())
+    problem = Problem.create(base.workspace, robots={"r1": "s1", "r2": "s16"},
+                             regions={k: [base.net.places[c] for c in v] for k, v in base.regions.items()},
+                             task=task, observation=base.observation, horizon=4)
+    costs = []
+    for engine in ("ilp", "search"):
+        try:
+            costs.append(opaqueplan.solve(problem, engine=engine).cost)
+        except InfeasibleError:
+            costs.append(None)
+    assert costs[0] == costs[1]
+    if expected is not None:
+        assert costs[0] == expected
+
+
+def test_constant_false_task_is_infeasible_with_a_reason():
+    problem = paper_problem(secret=()).replace(task=opaqueplan.spec.parse("false"))
+    with pytest.raises(InfeasibleError, match="constant false"):
+        opaqueplan.solve(problem, engine="ilp")
+
+
+def test_auto_horizon_and_bad_arguments():
+    plan = opaqueplan.solve(paper_problem(secret=("r1",)).replace(horizon=None, max_horizon=6), engine="ilp")
+    assert plan.horizon == 4 and plan.cost == 6
+    with pytest.raises(EngineError, match="twin_model must be one of"):
+        ilp_mod.formulate(paper_problem(), "twins")
+    with pytest.raises(EngineError, match="needs a fixed horizon"):
+        ilp_mod.formulate(paper_problem().replace(horizon=None))
+
+
+def test_time_limit_returns_the_incumbent_or_a_limit():
+    problem = paper_problem(secret=("r1", "r2"))
+    res = get_engine("ilp").solve(problem, SolveOptions(time_limit=30))
+    assert res.status == "optimal" and res.stats.gap == 0.0 and res.cost == 8
+
+
+def test_progress_reports_the_incumbent():
+    events: list[dict] = []
+    ilp_mod.CompactILP.warm_start = False
+    try:
+        opaqueplan.solve(paper_problem(secret=("r1",)), engine="ilp", progress=events.append)
+    finally:
+        ilp_mod.CompactILP.warm_start = True
+    assert events and events[-1]["incumbent"] == 6
+
+
+@st.composite
+def small_problems(draw) -> Problem:
+    rows, cols = draw(st.integers(1, 3)), draw(st.integers(2, 3))
+    ws = Workspace.grid(rows, cols)
+    cells = list(ws.cells)
+    robots = {f"r{i + 1}": draw(st.sampled_from(cells)) for i in range(draw(st.integers(1, 2)))}
+    regions = {f"R{i + 1}": sorted(draw(st.sets(st.sampled_from(cells), min_size=1, max_size=2))) for i in range(2)}
+    atom = st.builds(lambda k, r: f"{k}({r})", st.sampled_from(["visit", "final"]), st.sampled_from(list(regions)))
+    task = draw(st.recursive(atom, lambda sub: st.one_of(
+        sub.map(lambda f: f"!({f})"),
+        st.tuples(sub, st.sampled_from(["&", "|", "->"]), sub).map(lambda t: f"({t[0]} {t[1]} {t[2]})")),
+        max_leaves=4))
+    unobs = frozenset(ws.index[c] for c in draw(st.sets(st.sampled_from(cells), max_size=1)))
+    return Problem.create(ws, robots=robots, regions=regions, task=task,
+                          observation=ObservationModel(draw(st.sampled_from(["column", "row", "cell"])), unobs),
+                          secret=tuple(r for r in robots if draw(st.booleans())),
+                          hide=draw(st.sampled_from(["final", "initial"])), horizon=draw(st.integers(1, 3)))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(problem=small_problems())
+def test_general_formulas_agree_with_search_on_random_maps(problem):
+    costs = []
+    for engine in ("ilp", "search"):
+        try:
+            plan = opaqueplan.solve(problem, engine=engine)
+            assert plan.report.ok
+            costs.append(plan.cost)
+        except InfeasibleError:
+            costs.append(None)
+    assert costs[0] == pytest.approx(costs[1])
