@@ -11,7 +11,7 @@ Examples
 >>> import io
 >>> from rich.console import Console
 >>> out = io.StringIO()
->>> p = ProgressPrinter(Console(file=out, width=100), min_interval=0)
+>>> p = ProgressPrinter(Console(file=out, width=100), min_interval=0, after=0)
 >>> p({"incumbent": 12.0, "bound": 9.5, "gap": 0.2083, "time": 1.5, "nodes": 3})
 >>> print(out.getvalue().strip())
   1.5 s  incumbent 12  bound 9.5  gap 20.83%  nodes 3
@@ -24,21 +24,27 @@ from typing import Any
 
 
 class ProgressPrinter:
-    """Prints the solver's incumbent, bound and gap whenever the incumbent changes (or every ``min_interval`` s)."""
+    """Prints incumbent, bound and gap when the incumbent changes (or every ``min_interval`` s).
 
-    def __init__(self, console: Any = None, min_interval: float = 1.0) -> None:
+    Nothing is printed during the first ``after`` seconds of a solve.
+    """
+
+    def __init__(self, console: Any = None, min_interval: float = 1.0, after: float = 1.0) -> None:
         if console is None:
             from rich.console import Console
 
             console = Console(stderr=True, highlight=False)
         self.console = console
         self.min_interval = min_interval
+        self.after = after  # quick solves stay silent: progress matters only on long ones
         self._last_time = -float("inf")
         self._last_incumbent: float | None = None
 
     def __call__(self, event: dict) -> None:
         inc, bnd, gap = event.get("incumbent"), event.get("bound"), event.get("gap")
         now = time.monotonic()
+        if (event.get("time") or 0.0) < self.after:
+            return
         if inc == self._last_incumbent and now - self._last_time < self.min_interval:
             return
         self._last_time, self._last_incumbent = now, inc
