@@ -154,39 +154,47 @@ def opaqueplan_cmd() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "opaqueplan.cli"]
 
 
+def _search_run(inst: Instance) -> tuple[float, float, float, float]:
+    """(wall s, peak MiB, engine s, cost) of one ``opaqueplan solve --engine search`` process."""
+    wall, mem, out, code = run([*opaqueplan_cmd(), "solve", str(inst.path), "--engine", "search"])
+    if code != 0:
+        raise SystemExit(f"{inst.name}: opaqueplan solve failed ({code}):\n{out}")
+    times = re.search(r"time: build ([0-9.]+) s, solve ([0-9.]+) s", out)
+    engine = float(times.group(1)) + float(times.group(2)) if times else float("nan")
+    return wall, mem, engine, float(re.search(r"cost ([0-9.]+)", out).group(1))
+
+
+def _baseline_run(inst: Instance) -> tuple[float, float, float]:
+    """(wall s, peak MiB, cost) of one baseline process."""
+    wall, mem, out, code = run([sys.executable, str(HERE / "baseline_dp.py"), str(inst.path)])
+    if code != 0:
+        raise SystemExit(f"{inst.name}: baseline failed ({code}):\n{out}")
+    return wall, mem, float(re.search(r"cost ([0-9.]+)", out).group(1))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="search only, skip the baseline")
-    ap.add_argument("--repeat", type=int, default=5, help="runs of the search engine per instance (best kept)")
+    ap.add_argument("--repeat", type=int, default=5, help="search processes per instance (fastest kept)")
+    ap.add_argument("--baseline-repeat", type=int, default=2, help="baseline processes per instance (fastest kept)")
     args = ap.parse_args()
-    rows = []
-    print(f"{'instance':32} {'baseline s':>10} {'search s':>9} {'ratio':>7} {'search MiB':>10} "
+    print(f"{'instance':36} {'baseline s':>10} {'search s':>9} {'ratio':>7} {'engine s':>9} {'search MiB':>10} "
           f"{'baseline MiB':>12} {'cost':>6}")
     for inst in instances():
-        best = None
-        for _ in range(args.repeat):
-            wall, mem, out, code = run([*opaqueplan_cmd(), "solve", str(inst.path), "--engine", "search"])
-            if code != 0:
-                print(out)
-                return code
-            if best is None or wall < best[0]:
-                best = (wall, mem, out)
-        wall, mem, out = best
-        cost = float(re.search(r"cost ([0-9.]+)", out).group(1))
-        if args.quick:
-            b_wall, b_mem, b_cost = float("nan"), float("nan"), cost
-        else:
-            b_wall, b_mem, b_out, b_code = run([sys.executable, str(HERE / "baseline_dp.py"), str(inst.path)])
-            if b_code != 0:
-                print(b_out)
-                return b_code
-            b_cost = float(re.search(r"cost ([0-9.]+)", b_out).group(1))
+        # interleave the runs, so that both programs see the same load on a shared machine
+        search, base = [], []
+        for r in range(max(args.repeat, 0 if args.quick else args.baseline_repeat)):
+            if r < args.repeat:
+                search.append(_search_run(inst))
+            if not args.quick and r < args.baseline_repeat:
+                base.append(_baseline_run(inst))
+        wall, mem, engine, cost = min(search)
+        b_wall, b_mem, b_cost = min(base) if base else (float("nan"), float("nan"), cost)
         if b_cost != cost:
-            print(f"{inst.name}: search cost {cost} but baseline {b_cost}")
+            print(f"{inst.name}: search cost {cost:g} but baseline {b_cost:g}")
             return 1
-        ratio = b_wall / wall
-        rows.append((inst.name, b_wall, wall, ratio, mem, b_mem, cost))
-        print(f"{inst.name:32} {b_wall:10.2f} {wall:9.2f} {ratio:6.1f}x {mem:10.0f} {b_mem:12.0f} {cost:6g}")
+        print(f"{inst.name:36} {b_wall:10.2f} {wall:9.2f} {b_wall / wall:6.1f}x {engine:9.3f} {mem:10.0f} "
+              f"{b_mem:12.0f} {cost:6g}")
     return 0
 
 
