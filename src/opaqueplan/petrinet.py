@@ -21,9 +21,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 from .observation import ObservationModel, natural_key
 from .workspace import Workspace
@@ -75,6 +78,8 @@ class LabeledPetriNet:
         return len(self.transitions)
 
     def _incidence(self, rows: np.ndarray) -> sp.csr_matrix:
+        import scipy.sparse as sp  # only the ILP engines need matrices; keeps the CLI start fast
+
         m = self.n_transitions
         data = np.ones(m, dtype=np.int64)
         return sp.csr_matrix((data, (rows, np.arange(m))), shape=(self.n_places, m))
@@ -97,6 +102,8 @@ class LabeledPetriNet:
     @cached_property
     def L(self) -> sp.csr_matrix:  # noqa: N802
         """|T| x |E| labeling incidence matrix: ``L[t, e] = 1`` iff λ(t) = e."""
+        import scipy.sparse as sp
+
         obs = np.flatnonzero(self.label_id >= 0)
         data = np.ones(len(obs), dtype=np.int64)
         return sp.csr_matrix((data, (obs, self.label_id[obs])), shape=(self.n_transitions, len(self.alphabet)))
