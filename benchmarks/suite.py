@@ -103,7 +103,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--quick", action="store_true", help="small instances, one run each")
     ap.add_argument("--only", default=None, help="run only instances whose name contains this")
     ap.add_argument("--out", type=Path, default=HERE / "results")
+    ap.add_argument("--from-csv", type=Path, default=None, help="only rebuild the table from a suite.csv")
     args = ap.parse_args(argv)
+    if args.from_csv is not None:
+        print(markdown(read_csv(args.from_csv)))
+        return
     installed = set(installed_backends())
     args.out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
@@ -139,6 +143,25 @@ def main(argv: list[str] | None = None) -> None:
     print(f"suite time: {elapsed / 60:.1f} min", file=sys.stderr)
 
 
+def read_csv(path: Path) -> list[dict]:
+    """Rows of a suite.csv with numbers as numbers and blanks as None."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            row: dict = {}
+            for k, v in r.items():
+                if v == "":
+                    row[k] = None
+                elif k in ("cost", "gap", "build", "solve", "total"):
+                    row[k] = float(v)
+                elif k in ("vars", "rows", "run"):
+                    row[k] = int(v)
+                else:
+                    row[k] = v
+            out.append(row)
+    return out
+
+
 def check_agreement(instance: str, rows: list[dict]) -> None:
     costs = {round(r["cost"], 6) for r in rows if r["status"] == "optimal"}
     if len(costs) > 1:
@@ -155,10 +178,10 @@ def markdown(rows: list[dict]) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r["instance"], r["engine"], r["solver"]), []).append(r)
-    base: dict[str, float] = {}
+    base: dict[str, tuple[float, bool]] = {}  # instance -> (paper-ilp median time, it finished)
     for (inst, eng, solver), rs in groups.items():
-        if eng == "paper-ilp" and solver == "highs" and all(r["status"] == "optimal" for r in rs):
-            base[inst] = _median([r["total"] for r in rs])
+        if eng == "paper-ilp" and solver == "highs":
+            base[inst] = (_median([r["total"] for r in rs]), all(r["status"] == "optimal" for r in rs))
     head = ("| instance | engine | solver | runs | status | cost | gap | build s | solve s | total s (median) "
             "| vs paper-ilp | vars | rows |")
     lines = [head, "|" + "---|" * 13]
@@ -166,7 +189,10 @@ def markdown(rows: list[dict]) -> str:
     for (inst, eng, solver), rs in groups.items():
         total = _median([r["total"] for r in rs])
         statuses = "/".join(sorted({r["status"] for r in rs}))
-        ratio = f"{base[inst] / total:.1f}x" if inst in base and eng != "paper-ilp" and total else ""
+        ratio = ""
+        if inst in base and eng != "paper-ilp" and total and all(r["status"] == "optimal" for r in rs):
+            # paper-ilp stopped by the time limit: its time is a lower bound, so is the ratio
+            ratio = f"{'' if base[inst][1] else '>'}{base[inst][0] / total:.1f}x"
         cost = rs[0]["cost"]
         gap = _median([r["gap"] for r in rs])
         lines.append(

@@ -100,8 +100,10 @@ def test_cli_names_a_missing_solver(cli, monkeypatch):
 
     monkeypatch.setattr(HighsBackend, "available", lambda self: False)
     r = cli("example", "paper", "--engine", "ilp", "--solver", "highs")
-    assert r.code == 2 or r.code != 0
-    assert "'highs' is not installed" in r.err
+    assert r.code == 2
+    assert "error: solver: 'highs' is not installed (pip install 'opaqueplan[highs]')" in r.err
+    r = cli("example", "paper", "--engine", "ilp", "--solver", "nope", "--quiet")
+    assert r.code == 2 and "unknown solver 'nope' (known: highs, cpsat, scip, gurobi)" in r.err
 
 
 def test_helpers():

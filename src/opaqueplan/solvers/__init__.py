@@ -16,15 +16,21 @@ BACKENDS: dict[str, str] = {
 }
 
 
+class SolverChoiceError(SolverError):
+    """``--solver`` names a backend that is unknown or not installed: invalid input (exit status 2)."""
+
+    exit_code = 2
+
+
 def get_backend(name: str) -> Backend:
     """The backend called ``name``; a clear error if unknown or not installed."""
     spec = BACKENDS.get(name)
     if spec is None:
-        raise SolverError(f"solver: unknown solver {name!r} (known: {', '.join(BACKENDS)})")
+        raise SolverChoiceError(f"solver: unknown solver {name!r} (known: {', '.join(BACKENDS)})")
     module, cls = spec.split(":")
     backend = getattr(import_module(module), cls)()
     if not backend.available():
-        raise SolverError(f"solver: {name!r} is not installed (pip install 'opaqueplan[{name}]')")
+        raise SolverChoiceError(f"solver: {name!r} is not installed (pip install 'opaqueplan[{name}]')")
     return backend
 
 
@@ -40,4 +46,12 @@ def installed_backends() -> list[str]:
     return out
 
 
-__all__ = ["BACKENDS", "Backend", "SolverOptions", "SolverResult", "get_backend", "installed_backends"]
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "SolverChoiceError",
+    "SolverOptions",
+    "SolverResult",
+    "get_backend",
+    "installed_backends",
+]
