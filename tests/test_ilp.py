@@ -12,9 +12,10 @@ from opaqueplan.engines import SolveOptions, get_engine
 from opaqueplan.engines import ilp as ilp_mod
 from opaqueplan.errors import EngineError, InfeasibleError
 from opaqueplan.examples import REFERENCE, paper_problem
-from opaqueplan.milp import AUX, FIRE
+from opaqueplan.milp import AUX, FIRE, WAIT
 from opaqueplan.observation import ObservationModel
 from opaqueplan.problem import Problem
+from opaqueplan.solvers import SolverOptions, get_backend
 from opaqueplan.workspace import Workspace
 
 
@@ -24,13 +25,15 @@ def forced(monkeypatch):
 
     def force(model: str) -> None:
         real = ilp_mod.formulate
-        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto": real(p, model))
+        twin, _, entries = model.partition("-")
+        monkeypatch.setattr(ilp_mod, "formulate",
+                            lambda p, twin_model="auto": real(p, twin, first_entries=bool(entries)))
         monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
 
     return force
 
 
-@pytest.mark.parametrize("model", ["auto", "pair", "split"])
+@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-first-entries"])
 @pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: r.name)
 def test_reference_optima(ref, model, forced):
     forced(model)
@@ -89,7 +92,10 @@ def test_decode_goes_through_the_column_map():
     assert model.milp.c @ x == plan.cost  # ... with the same cost
     back, back_twins = ilp_mod.decode(problem, model, x)
     assert back == paths and back_twins == twins
-    assert (model.milp.columns.kind[x > 0.5] <= FIRE + 2).all()
+    m = model.milp
+    assert (m.A @ x >= m.row_lower - 1e-9).all() and (m.A @ x <= m.row_upper + 1e-9).all()
+    arcs = np.isin(m.columns.kind, [FIRE, WAIT])
+    assert x[arcs].sum() == 2 * 2 * problem.horizon  # each of the 2 flows takes one arc per sub-step
 
 
 @pytest.mark.parametrize(
@@ -179,3 +185,8 @@ def test_general_formulas_agree_with_search_on_random_maps(problem):
         except InfeasibleError:
             costs.append(None)
     assert costs[0] == pytest.approx(costs[1])
+    # the first-entry variant is the same model with a tighter relaxation: the same optimum
+    model = ilp_mod.formulate(problem, first_entries=True)
+    res = get_backend("highs").solve(model.milp, SolverOptions())
+    tight = res.objective if res.status == "optimal" and model.infeasible_reason is None else None
+    assert tight == pytest.approx(costs[1])

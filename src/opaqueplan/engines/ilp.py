@@ -221,6 +221,8 @@ class ILPModel:
     arc_index: dict[tuple, int]
     indicators: list[tuple[int, Formula]]
     infeasible_reason: str | None = None
+    # (flow key, region cells, flow column -> its "not yet visited" column), for warm starts
+    before: tuple[tuple[tuple, frozenset[int], dict[int, int]], ...] = ()
 
 
 def _final_cells(problem: Problem, regions: list[str]) -> set[int]:
@@ -286,12 +288,17 @@ PAIR_MAX_ARCS = 200_000  # ... and at most this many arcs
 HIGHS_PARAMS = {"presolve_rule_off": 32768}
 
 
-def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
+def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool = False) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
     ``twin_model`` chooses how each secret robot is tied to its twin:
     ``pair`` (one flow over observation-equivalent cell pairs), ``split``
     (two flows synchronised per label) or ``auto`` (the one with fewer arcs).
+    ``first_entries`` counts a visit once per robot (an extra "not yet
+    visited" flow per region and flow): a tighter LP, since otherwise a
+    fraction of a robot may step in and out of a region to cover it, but
+    about 2.5 times the columns, and on the benchmark instances slower
+    overall (the LP solves dominate), so it is off by default.
     """
     if twin_model not in TWIN_MODELS:
         raise EngineError(f"engine ilp: twin_model must be one of {', '.join(TWIN_MODELS)}, got {twin_model!r}")
@@ -418,11 +425,28 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
             return inside
         return inside & ((os_ == 1) | ~np.isin(osrc, cells))
 
+    real_flows = [(fl, caps[fi]) for fi, fl in enumerate(flows) if fl.real and fl.cols]
+    before: list[tuple[tuple, frozenset[int], dict[int, int]]] = []
+
+    def visit_terms(cells: set[int], tag: str) -> np.ndarray:
+        """Columns whose sum is the number of real robots that visit ``cells`` (first entries)."""
+        if first_entries:
+            parts = [_first_entries(b, fl, cells, n, h2, cap, tag, before) for fl, cap in real_flows]
+            return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+        mask = np.isin(ocell, list(cells)) & ((os_ == 1) | ~np.isin(osrc, list(cells)))
+        return oc[mask]
+
     for group in covers:
         mask = np.zeros(len(oc), dtype=bool)
         for a in group:
-            mask |= atom_cols(a)
-        b.add_row((oc[mask], np.ones(int(mask.sum()))), lower=1, name=f"task_{'_or_'.join(map(str, group))}")
+            if a.kind == "final":
+                mask |= atom_cols(a)
+        terms = [oc[mask]]
+        visit_cells = set().union(*(problem.regions[a.region] for a in group if a.kind == "visit"))
+        if visit_cells:
+            terms.append(visit_terms(visit_cells, "_or_".join(a.region for a in group if a.kind == "visit")))
+        cols = np.concatenate(terms)
+        b.add_row((cols, np.ones(len(cols))), lower=1, name=f"task_{'_or_'.join(map(str, group))}")
 
     indicators: list[tuple[int, Formula]] = []
     if rest:
@@ -436,7 +460,8 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
             indicators.append((y, a))
             mask = atom_cols(a)
             if +1 in polarity[a]:  # y = 1 only if some real robot is there
-                b.add_row((np.concatenate([[y], oc[mask]]), np.concatenate([[1.0], -np.ones(int(mask.sum()))])),
+                there = oc[mask] if a.kind == "final" else visit_terms(set(problem.regions[a.region]), a.region)
+                b.add_row((np.concatenate([[y], there]), np.concatenate([[1.0], -np.ones(len(there))])),
                           upper=0, name=f"link_{a.kind}_{a.region}_up")
             if -1 in polarity[a]:  # y = 0 forces every real flow out of the region, layer by layer
                 mask = atom_cols(a, entries=False)
@@ -472,7 +497,53 @@ def formulate(problem: Problem, twin_model: str = "auto") -> ILPModel:
         arc_index=arc_index,
         indicators=indicators,
         infeasible_reason=reason,
+        before=tuple(before),
     )
+
+
+def _first_entries(
+    b: MILPBuilder, fl: _Flow, cells: set[int], n: int, h2: int, cap: float, tag: str, registry: list
+) -> np.ndarray:
+    """Columns of the flow's *first* entries into ``cells``; their sum is the number of robots that visit.
+
+    A copy of the flow, the part that has not yet been in ``cells``, runs
+    below the flow (``xb <= x``), starts as all of it and stops where it
+    enters. Counting every entry instead lets the LP cover a region with an
+    eighth of a robot that steps in and out eight times.
+    """
+    cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
+    pair = bool(fl.tsrc)
+    tsrc = fl.cat("tsrc") if pair else np.zeros_like(src)
+    tdst = fl.cat("tdst") if pair else np.zeros_like(dst)
+    inside = list(cells)
+    keep = ~(np.isin(src, inside) & (st > 1))  # a source inside R after sub-step 0: already visited
+    cols, st, src, dst, tsrc, tdst = cols[keep], st[keep], src[keep], dst[keep], tsrc[keep], tdst[keep]
+    m = len(cols)
+    xb = b.add_cols(m, upper=cap, integer=False, kind=AUX, names=[f"xb_{tag}_{c}" for c in cols])
+    registry.append((fl.key, frozenset(cells), dict(zip(cols.tolist(), xb.tolist()))))
+    eye = sp.identity(m, format="csr")
+    first = st == 1
+    b.add_block([(xb[first], eye[first][:, first]), (cols[first], -eye[first][:, first])], 0, 0)
+    b.add_block([(xb[~first], eye[~first][:, ~first]), (cols[~first], -eye[~first][:, ~first])], upper=0)
+    enter = np.isin(dst, inside)
+    in_node = (st * n + dst) * n + tdst
+    out_node = ((st - 1) * n + src) * n + tsrc
+    inner_in = ~enter & (st < h2)
+    nodes = np.unique(in_node[inner_in])
+    if len(nodes):
+        r_in = np.searchsorted(nodes, in_node)
+        ok_in = inner_in.copy()
+        r_out = np.searchsorted(nodes, out_node)
+        ok_out = (st > 1) & (r_out < len(nodes))
+        ok_out[ok_out] = nodes[r_out[ok_out]] == out_node[ok_out]
+        mat = sp.csr_matrix(
+            (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
+             (np.concatenate([r_in[ok_in], r_out[ok_out]]),
+              np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
+            shape=(len(nodes), m),
+        )
+        b.add_block([(xb, mat)], 0, 0, names=[f"before_{tag}_{v}" for v in nodes])
+    return xb[enter]
 
 
 def _conservation(b: MILPBuilder, fl: _Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
@@ -725,21 +796,32 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
 
     x = np.zeros(model.milp.n_cols)
     h2 = 2 * problem.horizon
+    arc_col: dict[tuple[int, int], int] = {}  # (robot, sub-step) -> the column of its arc
     try:
         for j in model.merged:
             p = paths[j]
             for s in range(1, h2 + 1):
-                x[model.arc_index[(("merged",), s, p[s - 1], p[s])]] += 1
+                arc_col[(j, s)] = model.arc_index[(("merged",), s, p[s - 1], p[s])]
+                x[arc_col[(j, s)]] += 1
         for j, kind in model.twin_models.items():
             p, q = paths[j], twins[j]
             for s in range(1, h2 + 1):
                 if kind == "pair":
-                    x[model.arc_index[(("pair", j), s, p[s - 1], p[s], q[s - 1], q[s])]] = 1
+                    arc_col[(j, s)] = model.arc_index[(("pair", j), s, p[s - 1], p[s], q[s - 1], q[s])]
                 else:
-                    x[model.arc_index[(("real", j), s, p[s - 1], p[s])]] = 1
+                    arc_col[(j, s)] = model.arc_index[(("real", j), s, p[s - 1], p[s])]
                     x[model.arc_index[(("twin", j), s, q[s - 1], q[s])]] = 1
+                x[arc_col[(j, s)]] = 1
     except KeyError:
         return None
+    for key, cells, xb_of in model.before:
+        who = {"merged": model.merged}.get(key[0], (key[1],) if len(key) > 1 else ())
+        for j in who:
+            p = paths[j]
+            for s in range(1, h2 + 1):
+                if s > 1 and p[s - 1] in cells:
+                    break  # visited: the rest of the path is no longer "before"
+                x[xb_of[arc_col[(j, s)]]] += 1
     visited = {r for r, cells in problem.regions.items() if any(c in cells for p in paths for c in p[1:])}
     final = {r for r, cells in problem.regions.items() if any(p[-1] in cells for p in paths)}
     for col, f in model.indicators:
