@@ -26,14 +26,14 @@ def forced(monkeypatch):
     def force(model: str) -> None:
         real = ilp_mod.formulate
         twin, _, entries = model.partition("-")
-        monkeypatch.setattr(ilp_mod, "formulate",
-                            lambda p, twin_model="auto": real(p, twin, first_entries=bool(entries)))
+        first = True if entries == "True" else (int(entries) if entries else False)
+        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto": real(p, twin, first_entries=first))
         monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
 
     return force
 
 
-@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-first-entries"])
+@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-1", "pair-2", "split-True"])
 @pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: r.name)
 def test_reference_optima(ref, model, forced):
     forced(model)
@@ -132,6 +132,8 @@ def test_constant_false_task_is_infeasible_with_a_reason():
 def test_auto_horizon_and_bad_arguments():
     plan = opaqueplan.solve(paper_problem(secret=("r1",)).replace(horizon=None, max_horizon=6), engine="ilp")
     assert plan.horizon == 4 and plan.cost == 6
+    with pytest.raises(EngineError, match="first_entries must be True, False or a band radius >= 1, got 0"):
+        ilp_mod.formulate(paper_problem(), first_entries=0)
     with pytest.raises(EngineError, match="twin_model must be one of"):
         ilp_mod.formulate(paper_problem(), "twins")
     with pytest.raises(EngineError, match="needs a fixed horizon"):
@@ -186,7 +188,8 @@ def test_general_formulas_agree_with_search_on_random_maps(problem):
             costs.append(None)
     assert costs[0] == pytest.approx(costs[1])
     # the first-entry variant is the same model with a tighter relaxation: the same optimum
-    model = ilp_mod.formulate(problem, first_entries=True)
-    res = get_backend("highs").solve(model.milp, SolverOptions())
-    tight = res.objective if res.status == "optimal" and model.infeasible_reason is None else None
-    assert tight == pytest.approx(costs[1])
+    for first in (True, 1):
+        model = ilp_mod.formulate(problem, first_entries=first)
+        res = get_backend("highs").solve(model.milp, SolverOptions())
+        tight = res.objective if res.status == "optimal" and model.infeasible_reason is None else None
+        assert tight == pytest.approx(costs[1])

@@ -112,6 +112,18 @@ def _sweep(moves: _Moves, start: np.ndarray, allowed: np.ndarray, final_ok: np.n
     return keep  # type: ignore[return-value]
 
 
+def _band(problem: Problem, cells: set[int], radius: int) -> np.ndarray:
+    """Cells within ``radius`` moves of ``cells`` (a breadth-first search on the workspace)."""
+    nbrs = problem.workspace.neighbours
+    mask = np.zeros(problem.net.n_places, dtype=bool)
+    frontier = list(cells)
+    mask[frontier] = True
+    for _ in range(radius):
+        frontier = [w for v in frontier for w in nbrs[v] if not mask[w]]
+        mask[frontier] = True
+    return mask
+
+
 def _pad(values: np.ndarray, fill: float) -> np.ndarray:
     """``values`` with ``fill`` appended, so that index -1 ("no transition") reads ``fill``."""
     return np.append(values, fill)
@@ -221,8 +233,8 @@ class ILPModel:
     arc_index: dict[tuple, int]
     indicators: list[tuple[int, Formula]]
     infeasible_reason: str | None = None
-    # (flow key, region cells, flow column -> its "not yet visited" column), for warm starts
-    before: tuple[tuple[tuple, frozenset[int], dict[int, int]], ...] = ()
+    # (flow key, region cells, flow column -> its "not yet visited" column, band), for warm starts
+    before: tuple[tuple[tuple, frozenset[int], dict[int, int], np.ndarray | None], ...] = ()
 
 
 def _final_cells(problem: Problem, regions: list[str]) -> set[int]:
@@ -288,7 +300,7 @@ PAIR_MAX_ARCS = 200_000  # ... and at most this many arcs
 HIGHS_PARAMS = {"presolve_rule_off": 32768}
 
 
-def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool = False) -> ILPModel:
+def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | int = False) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
     ``twin_model`` chooses how each secret robot is tied to its twin:
@@ -300,6 +312,8 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool = 
     about 2.5 times the columns, and on the benchmark instances slower
     overall (the LP solves dominate), so it is off by default.
     """
+    if not isinstance(first_entries, bool) and (not isinstance(first_entries, int) or first_entries < 1):
+        raise EngineError(f"engine ilp: first_entries must be True, False or a band radius >= 1, got {first_entries!r}")
     if twin_model not in TWIN_MODELS:
         raise EngineError(f"engine ilp: twin_model must be one of {', '.join(TWIN_MODELS)}, got {twin_model!r}")
     h = problem.horizon
@@ -426,12 +440,13 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool = 
         return inside & ((os_ == 1) | ~np.isin(osrc, cells))
 
     real_flows = [(fl, caps[fi]) for fi, fl in enumerate(flows) if fl.real and fl.cols]
-    before: list[tuple[tuple, frozenset[int], dict[int, int]]] = []
+    before: list[tuple[tuple, frozenset[int], dict[int, int], np.ndarray | None]] = []
 
     def visit_terms(cells: set[int], tag: str) -> np.ndarray:
         """Columns whose sum is the number of real robots that visit ``cells`` (first entries)."""
         if first_entries:
-            parts = [_first_entries(b, fl, cells, n, h2, cap, tag, before) for fl, cap in real_flows]
+            band = None if first_entries is True else _band(problem, cells, int(first_entries))
+            parts = [_first_entries(b, fl, cells, band, n, h2, cap, tag, before) for fl, cap in real_flows]
             return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
         mask = np.isin(ocell, list(cells)) & ((os_ == 1) | ~np.isin(osrc, list(cells)))
         return oc[mask]
@@ -502,48 +517,63 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool = 
 
 
 def _first_entries(
-    b: MILPBuilder, fl: _Flow, cells: set[int], n: int, h2: int, cap: float, tag: str, registry: list
+    b: MILPBuilder, fl: _Flow, cells: set[int], band: np.ndarray | None, n: int, h2: int, cap: float, tag: str,
+    registry: list,
 ) -> np.ndarray:
-    """Columns of the flow's *first* entries into ``cells``; their sum is the number of robots that visit.
+    """Columns of the flow's *first* entries into ``cells``; their sum bounds the number of robots that visit.
 
     A copy of the flow, the part that has not yet been in ``cells``, runs
     below the flow (``xb <= x``), starts as all of it and stops where it
     enters. Counting every entry instead lets the LP cover a region with an
     eighth of a robot that steps in and out eight times.
+
+    With ``band`` (a cell mask around the region) the copy is kept only on
+    arcs leaving band cells, and flow arriving from outside the band counts
+    as not yet visited: a smaller model, still exact for integer flows
+    (every counted entry is a real one, every visit has a counted first
+    entry), whose LP pays at least a trip out of the band for a re-entry.
     """
     cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
     pair = bool(fl.tsrc)
     tsrc = fl.cat("tsrc") if pair else np.zeros_like(src)
     tdst = fl.cat("tdst") if pair else np.zeros_like(dst)
-    inside = list(cells)
-    keep = ~(np.isin(src, inside) & (st > 1))  # a source inside R after sub-step 0: already visited
-    cols, st, src, dst, tsrc, tdst = cols[keep], st[keep], src[keep], dst[keep], tsrc[keep], tdst[keep]
-    m = len(cols)
-    xb = b.add_cols(m, upper=cap, integer=False, kind=AUX, names=[f"xb_{tag}_{c}" for c in cols])
-    registry.append((fl.key, frozenset(cells), dict(zip(cols.tolist(), xb.tolist()))))
-    eye = sp.identity(m, format="csr")
-    first = st == 1
-    b.add_block([(xb[first], eye[first][:, first]), (cols[first], -eye[first][:, first])], 0, 0)
-    b.add_block([(xb[~first], eye[~first][:, ~first]), (cols[~first], -eye[~first][:, ~first])], upper=0)
-    enter = np.isin(dst, inside)
+    in_r = np.zeros(n, dtype=bool)
+    in_r[list(cells)] = True
+    in_band = np.ones(n, dtype=bool) if band is None else band | in_r
+    # tracked: arcs out of band cells, except out of R after sub-step 0 (already visited)
+    tracked = in_band[src] & ~(in_r[src] & (st > 1))
+    # fresh: arcs from outside the band into it, their flow has not been in R since
+    fresh = ~in_band[src] & in_band[dst] & ~in_r[dst] & (st < h2)
     in_node = (st * n + dst) * n + tdst
     out_node = ((st - 1) * n + src) * n + tsrc
-    inner_in = ~enter & (st < h2)
-    nodes = np.unique(in_node[inner_in])
+    t_cols, t_st = cols[tracked], st[tracked]
+    m = len(t_cols)
+    xb = b.add_cols(m, upper=cap, integer=False, kind=AUX, names=[f"xb_{tag}_{c}" for c in t_cols])
+    registry.append((fl.key, frozenset(cells), dict(zip(t_cols.tolist(), xb.tolist())), band))
+    eye = sp.identity(m, format="csr")
+    first = t_st == 1
+    b.add_block([(xb[first], eye[first][:, first]), (t_cols[first], -eye[first][:, first])], 0, 0)
+    b.add_block([(xb[~first], eye[~first][:, ~first]), (t_cols[~first], -eye[~first][:, ~first])], upper=0)
+    t_in, t_out, t_dst = in_node[tracked], out_node[tracked], dst[tracked]
+    t_inner = in_band[t_dst] & ~in_r[t_dst] & (t_st < h2)
+    # every band node outside R that before-flow can reach or leave gets a conservation row
+    nodes = np.unique(np.concatenate([t_in[t_inner], in_node[fresh], t_out[t_st > 1]]))
     if len(nodes):
-        r_in = np.searchsorted(nodes, in_node)
-        ok_in = inner_in.copy()
-        r_out = np.searchsorted(nodes, out_node)
-        ok_out = (st > 1) & (r_out < len(nodes))
-        ok_out[ok_out] = nodes[r_out[ok_out]] == out_node[ok_out]
+        r_in = np.searchsorted(nodes, t_in[t_inner])
+        r_out_all = np.searchsorted(nodes, t_out)
+        ok_out = (t_st > 1) & (r_out_all < len(nodes))
+        ok_out[ok_out] = nodes[r_out_all[ok_out]] == t_out[ok_out]
         mat = sp.csr_matrix(
-            (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
-             (np.concatenate([r_in[ok_in], r_out[ok_out]]),
-              np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
+            (np.concatenate([np.ones(len(r_in)), -np.ones(int(ok_out.sum()))]),
+             (np.concatenate([r_in, r_out_all[ok_out]]),
+              np.concatenate([np.flatnonzero(t_inner), np.flatnonzero(ok_out)]))),
             shape=(len(nodes), m),
         )
-        b.add_block([(xb, mat)], 0, 0, names=[f"before_{tag}_{v}" for v in nodes])
-    return xb[enter]
+        f_rows = np.searchsorted(nodes, in_node[fresh])
+        fmat = sp.csr_matrix((np.ones(len(f_rows)), (f_rows, np.arange(len(f_rows)))),
+                             shape=(len(nodes), len(f_rows)))
+        b.add_block([(xb, mat), (cols[fresh], fmat)], 0, 0, names=[f"before_{tag}_{v}" for v in nodes])
+    return xb[in_r[t_dst]]
 
 
 def _conservation(b: MILPBuilder, fl: _Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
@@ -814,14 +844,20 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
                 x[arc_col[(j, s)]] = 1
     except KeyError:
         return None
-    for key, cells, xb_of in model.before:
+    for key, cells, xb_of, band in model.before:
         who = {"merged": model.merged}.get(key[0], (key[1],) if len(key) > 1 else ())
         for j in who:
             p = paths[j]
+            fresh = True  # not in the region since the path last came into the band (or started)
             for s in range(1, h2 + 1):
-                if s > 1 and p[s - 1] in cells:
-                    break  # visited: the rest of the path is no longer "before"
-                x[xb_of[arc_col[(j, s)]]] += 1
+                a = p[s - 1]
+                if s > 1 and a in cells:
+                    fresh = False
+                elif band is not None and not band[a] and a not in cells:
+                    fresh = True
+                col = xb_of.get(arc_col[(j, s)])
+                if fresh and col is not None:
+                    x[col] += 1
     visited = {r for r, cells in problem.regions.items() if any(c in cells for p in paths for c in p[1:])}
     final = {r for r, cells in problem.regions.items() if any(p[-1] in cells for p in paths)}
     for col, f in model.indicators:
