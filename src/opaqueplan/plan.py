@@ -247,7 +247,11 @@ class Plan:
     # -- text -------------------------------------------------------------------------
     def summary(self) -> str:
         """A readable text summary: per robot firings, path, final cell; twins and estimates."""
-        lines = [f"status {self.status}, cost {self.cost:g}, horizon {self.horizon}, engine {self.engine}"]
+        head = f"status {self.status}, cost {self.cost:g}"
+        if self.status != "optimal" and self.stats is not None and self.stats.gap is not None:
+            bound = f", lower bound {self.stats.bound:g}" if self.stats.bound is not None else ""
+            head += f" (gap {100 * self.stats.gap:.1f}%{bound})"
+        lines = [f"{head}, horizon {self.horizon}, engine {self.engine}"]
         for r in self.robots:
             tag = " (secret)" if r.secret else ""
             lines.append(f"{r.name}{tag}: {r.start} -> {r.final}, firings: {' '.join(r.firings) or '(none)'}")

@@ -1,0 +1,43 @@
+"""Plans: JSON round trip, summary text."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import opaqueplan
+from opaqueplan.examples import paper_problem
+from opaqueplan.plan import Plan
+
+
+def test_json_round_trip_keeps_paths_twins_and_cost():
+    p = paper_problem()
+    plan = opaqueplan.solve(p, engine="paper-ilp")
+    back = Plan.from_dict(json.loads(plan.to_json()), p)
+    assert [r.path for r in back.robots] == [r.path for r in plan.robots]
+    assert back.robot("r1").twin == plan.robot("r1").twin
+    assert back.cost == plan.cost == 6 and back.horizon == 4
+    assert opaqueplan.verify(p, back).ok
+
+
+def test_summary_of_a_plan_stopped_by_a_limit_shows_the_gap():
+    p = paper_problem()
+    plan = opaqueplan.solve(p, engine="paper-ilp")
+    stopped = replace(plan, status="feasible", stats=replace(plan.stats, gap=0.25, bound=4.5))
+    assert stopped.summary().splitlines()[0] == (
+        "status feasible, cost 6 (gap 25.0%, lower bound 4.5), horizon 4, engine paper-ilp"
+    )
+    assert plan.summary().splitlines()[0] == "status optimal, cost 6, horizon 4, engine paper-ilp"
+
+
+def test_summary_lists_firings_paths_twin_and_estimate():
+    p = paper_problem()
+    plan = Plan.from_dict(
+        {"horizon": 4, "robots": {"r1": {"firings": ["t3", "t17", "t18", "t15"]}, "r2": {"firings": ["t48", "t40"]}}},
+        p,
+    )
+    text = plan.with_report(opaqueplan.verify(p, plan)).summary()
+    assert "r1 (secret): s1 -> s6, firings: t3 t17 t18 t15" in text
+    assert "  path: s1 s5 s9 s5 s6" in text
+    assert "intruder's estimate of its final cell: {s6, s14}" in text
+    assert "r2: s16 -> s11, firings: t48 t40" in text
