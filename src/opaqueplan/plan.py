@@ -7,6 +7,7 @@ firings are the transitions fired along it, in order.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -248,9 +249,13 @@ class Plan:
     def summary(self) -> str:
         """A readable text summary: per robot firings, path, final cell; twins and estimates."""
         head = f"status {self.status}, cost {self.cost:g}"
-        if self.status != "optimal" and self.stats is not None and self.stats.gap is not None:
-            bound = f", lower bound {self.stats.bound:g}" if self.stats.bound is not None else ""
-            head += f" (gap {100 * self.stats.gap:.1f}%{bound})"
+        stats = self.stats
+        if self.status != "optimal" and stats is not None and stats.gap is not None:
+            if math.isfinite(stats.gap):
+                bound = f", lower bound {stats.bound:g}" if stats.bound is not None else ""
+                head += f" (gap {100 * stats.gap:.1f}%{bound})"
+            else:
+                head += " (no lower bound yet)"
         lines = [f"{head}, horizon {self.horizon}, engine {self.engine}"]
         for r in self.robots:
             tag = " (secret)" if r.secret else ""
