@@ -30,6 +30,8 @@ def test_summary_of_a_plan_stopped_by_a_limit_shows_the_gap():
     assert plan.summary().splitlines()[0] == "status optimal, cost 6, horizon 4, engine paper-ilp"
     unbounded = replace(stopped, stats=replace(plan.stats, gap=float("inf"), bound=float("-inf")))
     assert unbounded.summary().startswith("status feasible, cost 6 (no lower bound yet), horizon 4")
+    d = json.loads(unbounded.to_json())  # strict JSON: no Infinity
+    assert d["stats"]["gap"] is None and d["stats"]["bound"] is None
 
 
 def test_summary_lists_firings_paths_twin_and_estimate():

@@ -171,13 +171,13 @@ class Plan:
                     d["untimed_estimate"] = list(r.untimed_estimate)
             out["robots"][r.name] = d
         if self.stats is not None:
-            out["stats"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self.stats).items()}
+            out["stats"] = {k: _json_value(v) for k, v in asdict(self.stats).items()}
         if self.report is not None:
             out["verification"] = self.report.to_dict()
         return out
 
     def to_json(self, indent: int = 2) -> str:
-        return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
+        return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False, allow_nan=False)
 
     @classmethod
     def from_dict(cls, data: Any, problem: Problem, source: str = "plan") -> Plan:
@@ -271,6 +271,15 @@ class Plan:
             if r.untimed_estimate is not None and r.untimed_estimate != r.intruder_estimate:
                 lines.append(f"  (from the label word alone, untimed: {{{', '.join(r.untimed_estimate)}}})")
         return "\n".join(lines)
+
+
+def _json_value(v: Any) -> Any:
+    """Tuples as lists; infinite or NaN numbers (a gap with no bound yet) as null, so the file stays JSON."""
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 def _compress(path: Sequence[str]) -> list[str]:
