@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from importlib import import_module
 from typing import Protocol
 
 import numpy as np
@@ -55,6 +56,15 @@ class Backend(Protocol):
     def available(self) -> bool: ...
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult: ...
+
+
+def importable(module: str) -> bool:
+    """Whether ``module`` can be imported here (an optional solver's package, say)."""
+    try:
+        import_module(module)
+    except ImportError:
+        return False
+    return True
 
 
 def split_rows(milp: MILP) -> dict[str, tuple[sp.csr_matrix, np.ndarray]]:

@@ -14,7 +14,17 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, relative_gap
+from .base import (
+    ERROR,
+    FEASIBLE,
+    INFEASIBLE,
+    OPTIMAL,
+    TIME_LIMIT,
+    SolverOptions,
+    SolverResult,
+    importable,
+    relative_gap,
+)
 
 BIG = 10**9  # stands for an infinite column bound
 OBJ_DECIMALS = 6
@@ -34,11 +44,7 @@ class CpSatBackend:
     name = "cpsat"
 
     def available(self) -> bool:
-        try:
-            from ortools.sat.python import cp_model  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("ortools.sat.python.cp_model")
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         from ortools.sat.python import cp_model

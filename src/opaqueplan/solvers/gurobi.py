@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, split_rows
+from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, importable, split_rows
 
 # The restricted licence that ships with the pip package.
 SIZE_LIMIT_VARS = 2000
@@ -37,11 +37,7 @@ class GurobiBackend:
     name = "gurobi"
 
     def available(self) -> bool:
-        try:
-            import gurobipy  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("gurobipy")
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         import gurobipy as gp

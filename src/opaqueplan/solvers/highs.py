@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult
+from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, importable
 
 # HighsModelStatus name -> project status; "time_limit" becomes "feasible"
 # below when an incumbent exists (a time limit with a solution is a result).
@@ -70,11 +70,7 @@ class HighsBackend:
     name = "highs"
 
     def available(self) -> bool:
-        try:
-            import highspy  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("highspy")
 
     def make(self, milp: MILP, options: SolverOptions):
         """A ``highspy.Highs`` object with the model and options passed in."""

@@ -8,7 +8,17 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, relative_gap
+from .base import (
+    ERROR,
+    FEASIBLE,
+    INFEASIBLE,
+    OPTIMAL,
+    TIME_LIMIT,
+    SolverOptions,
+    SolverResult,
+    importable,
+    relative_gap,
+)
 
 STATUS = {
     "optimal": OPTIMAL,
@@ -31,11 +41,7 @@ class ScipBackend:
     name = "scip"
 
     def available(self) -> bool:
-        try:
-            import pyscipopt  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("pyscipopt")
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         import pyscipopt as ps
