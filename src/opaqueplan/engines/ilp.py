@@ -210,6 +210,10 @@ class _Flow:
     tsrc: list[np.ndarray] = field(default_factory=list)
     tdst: list[np.ndarray] = field(default_factory=list)
     ttrans: list[np.ndarray] = field(default_factory=list)
+    # visit-state flows only: the set of tracked regions visited before / after each arc (a bit mask)
+    msrc: list[np.ndarray] = field(default_factory=list)
+    mdst: list[np.ndarray] = field(default_factory=list)
+    n_masks: int = 1
 
     def cat(self, name: str) -> np.ndarray:
         parts = getattr(self, name)
@@ -235,6 +239,8 @@ class ILPModel:
     infeasible_reason: str | None = None
     # (flow key, region cells, flow column -> its "not yet visited" column, band), for warm starts
     before: tuple[tuple[tuple, frozenset[int], dict[int, int], np.ndarray | None], ...] = ()
+    # visit states: per cell the bit mask of the tracked groups it belongs to (None: no visit states)
+    visit_bits: np.ndarray | None = None
 
 
 def _final_cells(problem: Problem, regions: list[str]) -> set[int]:
@@ -298,9 +304,12 @@ PAIR_MAX_ARCS = 200_000  # ... and at most this many arcs
 # HiGHS's presolve probing can take most of the solve time on these flow models
 # and buys little: switch only that rule off (bit 15 of presolve_rule_off).
 HIGHS_PARAMS = {"presolve_rule_off": 32768}
+MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3 states per node)
 
 
-def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | int = False) -> ILPModel:
+def formulate(
+    problem: Problem, twin_model: str = "auto", first_entries: bool | int = False, visit_states: int = MAX_TRACKED
+) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
     ``twin_model`` chooses how each secret robot is tied to its twin:
@@ -340,8 +349,28 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
     twin_models: dict[int, str] = {}
     reason: str | None = "the task is the constant false" if trivially_false else None
 
+    # Visit states: the real (non-pair) flows run on the product of the time-expanded network with
+    # the set of covering groups already visited, so that a covering row counts each unit of flow
+    # once (the LP can no longer cover a region with a fraction of a robot that enters it again
+    # and again). Each robot's own LP is then a shortest path in the product graph.
+    tracked: list[frozenset[int]] = []
+    if not first_entries:
+        for group in covers:
+            cells = frozenset().union(*(problem.regions[a.region] for a in group if a.kind == "visit"))
+            if cells and cells not in tracked and len(tracked) < visit_states:
+                tracked.append(cells)
+    bits = np.zeros(n, dtype=np.int64)
+    for g, cells in enumerate(tracked):
+        bits[list(cells)] |= 1 << g
+
     def add_flow(fl: _Flow, layers: list[np.ndarray], supply: np.ndarray, upper: float, integer_name: str) -> None:
         """Columns and conservation rows of a single (non-pair) flow over the layer masks."""
+        if fl.real and tracked:
+            _add_state_flow(b, fl, moves, layers, problem, bits, len(tracked), upper, integer_name,
+                            twin_cell_parts, twin_trans_parts)
+            flows.append(fl)
+            _conservation(b, fl, supply, h2, n)
+            return
         for s in range(1, h2 + 1):
             a, c, t = _layer_arcs(moves, s, layers[s - 1], layers[s])
             cost = _pad(problem.weights, 0.0)[t] if fl.real else 0.0
@@ -411,7 +440,7 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
     twin_trans = np.concatenate(twin_trans_parts) if twin_trans_parts else np.zeros(0, dtype=np.int64)
 
     # The task over the real flows.
-    occ_cols, occ_step, occ_cell, occ_src, occ_flow, caps = [], [], [], [], [], []
+    occ_cols, occ_step, occ_cell, occ_src, occ_flow, occ_new, caps = [], [], [], [], [], [], []
     for fi, fl in enumerate(flows):
         if fl.real and fl.cols:
             occ_cols.append(fl.cat("cols"))
@@ -419,9 +448,11 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
             occ_cell.append(fl.cat("dst"))
             occ_src.append(fl.cat("src"))
             occ_flow.append(np.full(len(occ_cols[-1]), fi))
+            occ_new.append(fl.cat("mdst") & ~fl.cat("msrc") if fl.msrc else np.full(len(occ_cols[-1]), -1))
         caps.append(float(len(merged)) if fl.key == ("merged",) else 1.0)
     cat = lambda p: np.concatenate(p) if p else np.zeros(0, dtype=np.int64)  # noqa: E731
     oc, os_, ocell, osrc, ofl = cat(occ_cols), cat(occ_step), cat(occ_cell), cat(occ_src), cat(occ_flow)
+    onew = cat(occ_new)  # per column: the tracked groups it visits first (-1: not a visit-state flow)
 
     def atom_cols(a: Atom, entries: bool = True) -> np.ndarray:
         """Arcs that make ``a`` true: into R at the last layer (final), or *entering* R (visit).
@@ -449,6 +480,9 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
             parts = [_first_entries(b, fl, cells, band, n, h2, cap, tag, before) for fl, cap in real_flows]
             return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
         mask = np.isin(ocell, list(cells)) & ((os_ == 1) | ~np.isin(osrc, list(cells)))
+        if cells in tracked:  # visit-state flows: the arcs into the state "cells visited", once per unit
+            bit = 1 << tracked.index(cells)
+            mask = np.where(onew >= 0, (onew & bit) > 0, mask)
         return oc[mask]
 
     for group in covers:
@@ -497,6 +531,9 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
             tsrc, tdst = fl.cat("tsrc"), fl.cat("tdst")
             for col, s, a, c, ta, tc in zip(cols, st, src, dst, tsrc, tdst):
                 arc_index[(fl.key, int(s), int(a), int(c), int(ta), int(tc))] = int(col)
+        elif fl.msrc:
+            for col, s, a, c, v in zip(cols, st, src, dst, fl.cat("msrc")):
+                arc_index[(fl.key, int(s), int(a), int(c), int(v))] = int(col)
         else:
             for col, s, a, c in zip(cols, st, src, dst):
                 arc_index[(fl.key, int(s), int(a), int(c))] = int(col)
@@ -513,6 +550,7 @@ def formulate(problem: Problem, twin_model: str = "auto", first_entries: bool | 
         indicators=indicators,
         infeasible_reason=reason,
         before=tuple(before),
+        visit_bits=bits if tracked else None,
     )
 
 
@@ -576,18 +614,60 @@ def _first_entries(
     return xb[in_r[t_dst]]
 
 
+def _add_state_flow(
+    b: MILPBuilder, fl: _Flow, moves: _Moves, layers: list[np.ndarray], problem: Problem, bits: np.ndarray,
+    n_tracked: int, upper: float, name: str, tcells: list, ttrans: list,
+) -> None:
+    """Columns of a flow on (cell, visited groups) nodes: an arc into cell c sets the groups of c.
+
+    Only the states reachable from the start (nothing visited at layer 0) are
+    kept; every state can finish, since the layer masks already can.
+    """
+    n = moves.n
+    k = 1 << n_tracked
+    net = problem.net
+    fl.n_masks = k
+    reach = np.zeros((n, k), dtype=bool)
+    reach[layers[0], 0] = True
+    weights = _pad(problem.weights, 0.0)
+    for s in range(1, len(layers)):
+        a, c, t = _layer_arcs(moves, s, layers[s - 1], layers[s])
+        arc_i, m = np.nonzero(reach[a])  # every reachable state at each arc's source
+        a, c, t = a[arc_i], c[arc_i], t[arc_i]
+        md = m | bits[c]
+        cols = b.add_cols(
+            len(a), cost=weights[t], upper=upper, integer=True, kind=np.where(t >= 0, FIRE, WAIT), robot=fl.robot,
+            twin=fl.twin, substep=s, transition=t, cell=c,
+            names=[f"{name}_{s}_{net.places[x]}_{net.places[y]}_v{v}" for x, y, v in zip(a, c, m)],
+        )
+        tcells.append(np.full(len(a), -1))
+        ttrans.append(np.full(len(a), -1))
+        fl.cols.append(cols)
+        fl.substep.append(np.full(len(a), s))
+        fl.src.append(a)
+        fl.dst.append(c)
+        fl.trans.append(t)
+        fl.msrc.append(m)
+        fl.mdst.append(md)
+        reach = np.zeros((n, k), dtype=bool)
+        reach[c, md] = True
+
+
 def _conservation(b: MILPBuilder, fl: _Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
     """Flow conservation at every node; supply at layer 0 (or one unit anywhere if None)."""
     cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
-    # node id = layer * n + cell; outflow of layer s-1 nodes, inflow of layer s nodes
-    out_node = (st - 1) * n + src
-    in_node = st * n + dst
+    # node id = (layer * n + cell) * masks + visit state; outflow of layer s-1 nodes, inflow of layer s nodes
+    k = fl.n_masks
+    msrc = fl.cat("msrc") if fl.msrc else np.zeros_like(src)
+    mdst = fl.cat("mdst") if fl.mdst else np.zeros_like(dst)
+    out_node = ((st - 1) * n + src) * k + msrc
+    in_node = (st * n + dst) * k + mdst
     if supply is None:  # hide: initial, the twin starts at any admissible cell: one unit leaves layer 0
         first = st == 1
         b.add_row((cols[first], np.ones(int(first.sum()))), lower=1, upper=1, name=f"start_{fl.key}")
     else:
         for c in np.flatnonzero(supply):
-            sel = out_node == c
+            sel = out_node == c * k  # layer 0, nothing visited yet
             b.add_row((cols[sel], np.ones(int(sel.sum()))), lower=supply[c], upper=supply[c],
                       name=f"start_{fl.key}_{c}")
     nodes = np.unique(in_node[st < h2])
@@ -827,11 +907,21 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
     x = np.zeros(model.milp.n_cols)
     h2 = 2 * problem.horizon
     arc_col: dict[tuple[int, int], int] = {}  # (robot, sub-step) -> the column of its arc
+    vb = model.visit_bits
+
+    def key(flow: tuple, p, s: int) -> tuple:
+        if vb is None:
+            return (flow, s, p[s - 1], p[s])
+        seen = 0
+        for c in p[1:s]:
+            seen |= int(vb[c])
+        return (flow, s, p[s - 1], p[s], seen)
+
     try:
         for j in model.merged:
             p = paths[j]
             for s in range(1, h2 + 1):
-                arc_col[(j, s)] = model.arc_index[(("merged",), s, p[s - 1], p[s])]
+                arc_col[(j, s)] = model.arc_index[key(("merged",), p, s)]
                 x[arc_col[(j, s)]] += 1
         for j, kind in model.twin_models.items():
             p, q = paths[j], twins[j]
@@ -839,7 +929,7 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
                 if kind == "pair":
                     arc_col[(j, s)] = model.arc_index[(("pair", j), s, p[s - 1], p[s], q[s - 1], q[s])]
                 else:
-                    arc_col[(j, s)] = model.arc_index[(("real", j), s, p[s - 1], p[s])]
+                    arc_col[(j, s)] = model.arc_index[key(("real", j), p, s)]
                     x[model.arc_index[(("twin", j), s, q[s - 1], q[s])]] = 1
                 x[arc_col[(j, s)]] = 1
     except KeyError:
