@@ -26,14 +26,17 @@ def forced(monkeypatch):
     def force(model: str) -> None:
         real = ilp_mod.formulate
         twin, _, entries = model.partition("-")
-        first = True if entries == "True" else (int(entries) if entries else False)
-        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto": real(p, twin, first_entries=first))
+        states = 0 if entries == "plain" else ilp_mod.MAX_TRACKED  # plain: count entries, no visit states
+        first = True if entries == "True" else (int(entries) if entries.isdigit() else False)
+        monkeypatch.setattr(ilp_mod, "formulate",
+                            lambda p, twin_model="auto": real(p, twin, first_entries=first, visit_states=states))
         monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
 
     return force
 
 
-@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-1", "pair-2", "split-True"])
+@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-1", "pair-2", "split-True", "split-plain",
+                                   "pair-plain"])
 @pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: r.name)
 def test_reference_optima(ref, model, forced):
     forced(model)
@@ -134,6 +137,8 @@ def test_auto_horizon_and_bad_arguments():
     assert plan.horizon == 4 and plan.cost == 6
     with pytest.raises(EngineError, match="first_entries must be True, False or a band radius >= 1, got 0"):
         ilp_mod.formulate(paper_problem(), first_entries=0)
+    with pytest.raises(EngineError, match="visit_states must be an integer >= 0, got -1"):
+        ilp_mod.formulate(paper_problem(), visit_states=-1)
     with pytest.raises(EngineError, match="twin_model must be one of"):
         ilp_mod.formulate(paper_problem(), "twins")
     with pytest.raises(EngineError, match="needs a fixed horizon"):
@@ -187,9 +192,33 @@ def test_general_formulas_agree_with_search_on_random_maps(problem):
         except InfeasibleError:
             costs.append(None)
     assert costs[0] == pytest.approx(costs[1])
-    # the first-entry variant is the same model with a tighter relaxation: the same optimum
-    for first in (True, 1):
-        model = ilp_mod.formulate(problem, first_entries=first)
+    # the first-entry variants and the plain entry counting: other relaxations, the same optimum
+    for first, states in ((True, 3), (1, 3), (False, 0), (False, 1)):
+        model = ilp_mod.formulate(problem, first_entries=first, visit_states=states)
         res = get_backend("highs").solve(model.milp, SolverOptions())
         tight = res.objective if res.status == "optimal" and model.infeasible_reason is None else None
         assert tight == pytest.approx(costs[1])
+
+
+def test_visit_states_tighten_the_relaxation_and_take_the_warm_start():
+    import dataclasses
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from instances import random_problem
+
+    problem = random_problem(20, 20, 6, 2, 10, 1)  # h = 10: a small model, the same weakness
+
+    def lp_bound(model):
+        relaxed = dataclasses.replace(model.milp, integrality=np.zeros_like(model.milp.integrality))
+        return get_backend("highs").solve(relaxed, SolverOptions()).objective
+
+    plain, states = ilp_mod.formulate(problem, visit_states=0), ilp_mod.formulate(problem)
+    assert states.visit_bits is not None and plain.visit_bits is None
+    assert lp_bound(states) > lp_bound(plain) + 3  # 21.17 -> 24.5: no re-entries to cover a region
+    search = get_engine("search").solve(problem, SolveOptions())
+    x = ilp_mod.encode(problem, states, list(search.paths), search.twins)
+    assert x is not None and states.milp.c @ x == pytest.approx(search.cost)
+    back, _ = ilp_mod.decode(problem, states, x)
+    assert back == list(search.paths)

@@ -320,7 +320,16 @@ def formulate(
     fraction of a robot may step in and out of a region to cover it, but
     about 2.5 times the columns, and on the benchmark instances slower
     overall (the LP solves dominate), so it is off by default.
+    ``visit_states`` (default 3) runs every real flow that is not a pair flow
+    on (cell, covering groups visited so far) nodes, for up to that many
+    covering groups with visit atoms: a covering row then counts each unit
+    of flow once, which closes most of the LP gap of the visit atoms at
+    up to ``2**visit_states`` times the columns (fewer: only reachable
+    states are kept). 0 counts entries into the regions instead. It is
+    ignored with ``first_entries``.
     """
+    if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
+        raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
     if not isinstance(first_entries, bool) and (not isinstance(first_entries, int) or first_entries < 1):
         raise EngineError(f"engine ilp: first_entries must be True, False or a band radius >= 1, got {first_entries!r}")
     if twin_model not in TWIN_MODELS:
