@@ -304,6 +304,12 @@ PAIR_MAX_ARCS = 200_000  # ... and at most this many arcs
 # HiGHS's presolve probing can take most of the solve time on these flow models
 # and buys little: switch only that rule off (bit 15 of presolve_rule_off).
 HIGHS_PARAMS = {"presolve_rule_off": 32768}
+# With an optimal MIP start (from the exact search engine) primal heuristics cannot improve the
+# incumbent; HiGHS's sub-MIPs took half of the root time on the 20x20 benchmarks. Only the bound is left.
+HIGHS_PROVE_ONLY = {
+    "mip_heuristic_effort": 0.0, "mip_heuristic_run_rens": False, "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_root_reduced_cost": False, "mip_heuristic_run_feasibility_jump": False,
+}
 MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3 states per node)
 
 
@@ -968,21 +974,26 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
     return x
 
 
-def _warm_start(problem: Problem, model: ILPModel, options: SolveOptions) -> tuple[np.ndarray | None, str]:
-    """A MIP start from the ``search`` engine when it is available (it is exact and usually quick)."""
+def _warm_start(problem: Problem, model: ILPModel, options: SolveOptions) -> tuple[np.ndarray | None, str, bool]:
+    """A MIP start from the ``search`` engine when it is available (it is exact and usually quick).
+
+    The flag says whether the start is a proven optimum (search finished within its limit).
+    """
     from . import ENGINES, get_engine
 
     if "search" not in ENGINES:
-        return None, "no warm start (engine search not available)"
+        return None, "no warm start (engine search not available)", False
     try:
         limit = options.time_limit / 4 if options.time_limit else None
         res = get_engine("search").solve(problem, SolveOptions(time_limit=limit, seed=options.seed))
     except Exception as exc:  # a failed heuristic must never stop the exact solve
-        return None, f"no warm start (search: {type(exc).__name__})"
+        return None, f"no warm start (search: {type(exc).__name__})", False
     if res.paths is None:
-        return None, f"no warm start (search: {res.status})"
+        return None, f"no warm start (search: {res.status})", False
     x = encode(problem, model, list(res.paths), res.twins)
-    return x, ("warm start from search" if x is not None else "no warm start (search plan does not fit the model)")
+    if x is None:
+        return None, "no warm start (search plan does not fit the model)", False
+    return x, "warm start from search", res.status == "optimal"
 
 
 class CompactILP:
@@ -1003,15 +1014,16 @@ class CompactILP:
                                n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
                                notes=tuple(notes))
             return EngineResult("infeasible", problem.horizon, None, {}, None, stats, (model.infeasible_reason,))
-        start = None
+        start, proven = None, False
         if self.warm_start:
-            start, note = _warm_start(problem, model, options)
+            start, note, proven = _warm_start(problem, model, options)
             notes.append(note)
+        highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
         progress: Callable[[dict], None] | None = options.progress
         res = backend.solve(
             milp,
             SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose,
-                          mip_start=start, progress=progress, params={"highs": HIGHS_PARAMS}),
+                          mip_start=start, progress=progress, params={"highs": highs}),
         )
         stats = SolveStats(
             engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
