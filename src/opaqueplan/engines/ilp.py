@@ -22,6 +22,10 @@ parity (unobservable on odd sub-steps, observable on even ones).
   (``hide: final``), or ``x_final(c) = x'_final(c)`` with the twin starting
   anywhere but the robot's start (``hide: initial``). In the pair model the
   diagonal (or off-diagonal) final pairs simply do not exist.
+* Visit states: the real flows (not the pair flows) run on (cell, covering
+  groups visited so far) nodes, so that a covering row counts each unit of
+  flow once; counting entries let the LP cover a region with a fraction of
+  a robot that enters it again and again.
 * The task: top-level clauses that are disjunctions of atoms become covering
   rows, ``!final(R)`` removes final nodes; anything else is encoded with
   atom indicator variables and a Tseitin encoding of the formula.
