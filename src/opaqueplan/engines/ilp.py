@@ -689,24 +689,32 @@ def _conservation(b: MILPBuilder, fl: _Flow, supply: np.ndarray | None, h2: int,
             sel = out_node == c * k  # layer 0, nothing visited yet
             b.add_row((cols[sel], np.ones(int(sel.sum()))), lower=supply[c], upper=supply[c],
                       name=f"start_{fl.key}_{c}")
+    _add_conservation(b, cols, st, in_node, out_node, h2, f"flow_{'_'.join(map(str, fl.key))}")
+
+
+def _add_conservation(b, cols: np.ndarray, st: np.ndarray, in_node: np.ndarray, out_node: np.ndarray,
+                      h2: int, prefix: str) -> None:
+    """One row per inner node (layers 1..2h-1): inflow - outflow = 0, as one sparse block.
+
+    Arc ``i`` (column ``cols[i]``, ending at sub-step ``st[i]``) enters node ``in_node[i]``
+    and leaves node ``out_node[i]``.
+    """
     nodes = np.unique(in_node[st < h2])
     if len(nodes) == 0:
         return
-    # one row per inner node: inflow - outflow = 0, assembled as a sparse block
     rows_in = np.searchsorted(nodes, in_node)
     ok_in = (st < h2) & (rows_in < len(nodes))
     ok_in[ok_in] = nodes[rows_in[ok_in]] == in_node[ok_in]
     rows_out = np.searchsorted(nodes, out_node)
     ok_out = (st > 1) & (rows_out < len(nodes))
     ok_out[ok_out] = nodes[rows_out[ok_out]] == out_node[ok_out]
-    m = len(cols)
     mat = sp.csr_matrix(
         (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
          (np.concatenate([rows_in[ok_in], rows_out[ok_out]]),
           np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
-        shape=(len(nodes), m),
+        shape=(len(nodes), len(cols)),
     )
-    b.add_block([(cols, mat)], 0, 0, names=[f"flow_{'_'.join(map(str, fl.key))}_{v}" for v in nodes])
+    b.add_block([(cols, mat)], 0, 0, names=[f"{prefix}_{v}" for v in nodes])
 
 
 def _add_pair_flow(b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list) -> None:
@@ -781,22 +789,7 @@ def _pair_conservation(b: MILPBuilder, fl: _Flow, pairs, h2: int, n: int) -> Non
     nn = n * n
     in_node = st * nn + dst * n + tdst
     out_node = (st - 1) * nn + src * n + tsrc
-    nodes = np.unique(in_node[st < h2])
-    if len(nodes) == 0:
-        return
-    rows_in = np.searchsorted(nodes, in_node)
-    ok_in = (st < h2) & (rows_in < len(nodes))
-    ok_in[ok_in] = nodes[rows_in[ok_in]] == in_node[ok_in]
-    rows_out = np.searchsorted(nodes, out_node)
-    ok_out = (st > 1) & (rows_out < len(nodes))
-    ok_out[ok_out] = nodes[rows_out[ok_out]] == out_node[ok_out]
-    mat = sp.csr_matrix(
-        (np.concatenate([np.ones(int(ok_in.sum())), -np.ones(int(ok_out.sum()))]),
-         (np.concatenate([rows_in[ok_in], rows_out[ok_out]]),
-          np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
-        shape=(len(nodes), len(cols)),
-    )
-    b.add_block([(cols, mat)], 0, 0, names=[f"pflow_{fl.robot}_{v}" for v in nodes])
+    _add_conservation(b, cols, st, in_node, out_node, h2, f"pflow_{fl.robot}")
 
 
 def _synchronise(b: MILPBuilder, real: _Flow, twin: _Flow, moves: _Moves, h2: int, name: str) -> None:
