@@ -432,6 +432,20 @@ def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: fl
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
 
 
+def _save_figure(plt: Any, fig: Any, path: Path, dpi: int, **savefig: Any) -> None:
+    """Write ``fig`` atomically in the format of ``path``'s suffix (PNGs palette-shrunk), then close it."""
+
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower(), **savefig)
+        if path.suffix.lower() == ".png":
+            _shrink_png(tmp)
+
+    try:
+        write_atomic(path, write)
+    finally:
+        plt.close(fig)
+
+
 def save_panels(panels: Sequence[tuple[Problem, Plan, str]], path: str | Path, *, dpi: int = 100) -> None:
     """Several plans on the same workspace side by side, like the paper's Fig. 3 (a), (b), (c).
 
@@ -452,16 +466,7 @@ def save_panels(panels: Sequence[tuple[Problem, Plan, str]], path: str | Path, *
     problem, plan = panels[-1][0], panels[-1][1]
     handles = _map_handles(problem, region_styles(problem)) + _plan_handles(problem, plan)[-3:]
     fig.legend(handles=handles, loc="outside lower center", ncol=min(5, len(handles)), fontsize=8, frameon=False)
-
-    def write(tmp: Path) -> None:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower())
-        if path.suffix.lower() == ".png":
-            _shrink_png(tmp)
-
-    try:
-        write_atomic(path, write)
-    finally:
-        plt.close(fig)
+    _save_figure(plt, fig, path, dpi)
 
 
 def plot_title(problem: Problem, plan: Plan | None) -> str:
@@ -489,15 +494,7 @@ def save_plot(problem: Problem, plan: Plan | None, path: str | Path, *, title: s
     check_format(path)
     plt = _pyplot()
     fig = plot_plan(problem, plan, title=title)
-    def write(tmp: Path) -> None:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=path.suffix[1:].lower())
-        if path.suffix.lower() == ".png":
-            _shrink_png(tmp)
-
-    try:
-        write_atomic(path, write)
-    finally:
-        plt.close(fig)
+    _save_figure(plt, fig, path, dpi, bbox_inches="tight")
 
 
 def _shrink_png(path: Path) -> None:
