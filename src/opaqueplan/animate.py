@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .files import write_atomic
 from .petrinet import LabeledPetriNet
 from .plan import Plan
 from .plot import (
@@ -38,7 +39,6 @@ from .plot import (
     line_sizes,
     region_styles,
     robot_colour,
-    write_atomic,
 )
 from .problem import Problem
 from .verify import observations, timed_estimate

@@ -8,15 +8,14 @@ fails the verifier (a bug: that plan is never shown).
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from .errors import OpaqueplanError, ScenarioError
+from .files import write_text_atomic
 
 app = typer.Typer(
     add_completion=False,
@@ -73,21 +72,6 @@ def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path
         raise ScenarioError(f"{option}: {str(path)!r} exists (use --force to replace it)")
     if not path.parent.exists():
         raise ScenarioError(f"{option}: folder {str(path.parent)!r} does not exist")
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write via a temporary file and rename, so a failure leaves no half-written file."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes the file private; an output file is the user's
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _solve_and_show(
