@@ -42,3 +42,16 @@ def write_atomic(path: Path, write: Callable[[Path], object]) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def read_bytes(path: Path, key: str, what: str = "file") -> bytes:
+    """The bytes of an input file; a missing or unreadable one is a one-line error naming ``key``."""
+    from .errors import ScenarioError
+
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{key}: {what} not found: {str(path)!r}") from None
+    except OSError as exc:
+        label = "" if what == "file" else f"{what} "
+        raise ScenarioError(f"{key}: cannot read {label}{str(path)!r}: {exc.strerror or exc}") from None

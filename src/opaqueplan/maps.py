@@ -10,18 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import ScenarioError
+from .files import read_bytes
 from .workspace import Workspace
 
 FREE_CHARS = frozenset(".G")
 
 
 def _read_text(path: Path, key: str) -> str:
-    try:
-        return path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise ScenarioError(f"{key}: file not found: {str(path)!r}") from None
-    except OSError as exc:
-        raise ScenarioError(f"{key}: cannot read {str(path)!r}: {exc.strerror}") from None
+    return read_bytes(path, key).decode("utf-8", errors="replace")
 
 
 def read_movingai_map(path: str | Path, key: str = "workspace.map") -> Workspace:

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
+from .files import read_bytes
 from .observation import natural_key
 from .petrinet import LabeledPetriNet
 
@@ -207,12 +208,7 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
     """Read the first net of a PNML document (a path, or the XML text itself)."""
     if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("<")):
         path = Path(source)
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            raise ScenarioError(f"pnml: file not found: {str(path)!r}") from None
-        except OSError as exc:
-            raise ScenarioError(f"pnml: cannot read {str(path)!r}: {exc.strerror}") from None
+        data = read_bytes(path, "pnml")
         where = str(path)
     else:
         data = source.encode("utf-8") if isinstance(source, str) else source

@@ -45,6 +45,7 @@ import numpy as np
 import yaml
 
 from .errors import ScenarioError
+from .files import read_bytes
 from .workspace import Workspace
 
 MODES = ("trinary", "scale", "raw")
@@ -115,12 +116,7 @@ def read_pgm(path: str | Path, key: str = "workspace.ros_map") -> tuple[np.ndarr
     """
     path = Path(path)
     name = str(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(f"{key}: image not found: {name!r}") from None
-    except OSError as exc:
-        raise ScenarioError(f"{key}: cannot read image {name!r}: {exc.strerror}") from None
+    data = read_bytes(path, key, "image")
     magic = data[:2]
     if magic not in (b"P5", b"P2"):
         raise ScenarioError(f"{key}: {name!r} is not a PGM image (starts with {data[:2]!r}, expected P5 or P2)")
@@ -192,11 +188,9 @@ def read_ros_yaml(path: str | Path, key: str = "workspace.ros_map") -> dict[str,
     """The map_server YAML with defaults filled in and values checked."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{key}: file not found: {str(path)!r}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{key}: cannot read {str(path)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+        text = read_bytes(path, key).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{key}: cannot read {str(path)!r}: not UTF-8 text") from None
     try:
         meta = yaml.safe_load(text)
     except yaml.YAMLError as exc:
