@@ -28,8 +28,8 @@ def forced(monkeypatch):
         twin, _, entries = model.partition("-")
         states = 0 if entries == "plain" else ilp_mod.MAX_TRACKED  # plain: count entries, no visit states
         first = True if entries == "True" else (int(entries) if entries.isdigit() else False)
-        monkeypatch.setattr(ilp_mod, "formulate",
-                            lambda p, twin_model="auto": real(p, twin, first_entries=first, visit_states=states))
+        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto", pair_keep=None, **_: real(
+            p, twin, first_entries=first, visit_states=states, pair_keep=pair_keep))
         monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
 
     return force

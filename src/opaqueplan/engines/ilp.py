@@ -40,8 +40,8 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -245,6 +245,10 @@ class ILPModel:
     before: tuple[tuple[tuple, frozenset[int], dict[int, int], np.ndarray | None], ...] = ()
     # visit states: per cell the bit mask of the tracked groups it belongs to (None: no visit states)
     visit_bits: np.ndarray | None = None
+    # per secret robot, its useful (robot cell, twin cell) pairs per layer
+    pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    # the formulate() arguments that built it (twin_model, first_entries, visit_states)
+    options: dict = field(default_factory=dict)
 
 
 def _final_cells(problem: Problem, regions: list[str]) -> set[int]:
@@ -318,7 +322,8 @@ MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3
 
 
 def formulate(
-    problem: Problem, twin_model: str = "auto", first_entries: bool | int = False, visit_states: int = MAX_TRACKED
+    problem: Problem, twin_model: str = "auto", first_entries: bool | int = False, visit_states: int = MAX_TRACKED,
+    pair_keep: dict[int, list[np.ndarray]] | None = None,
 ) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
@@ -337,6 +342,8 @@ def formulate(
     up to ``2**visit_states`` times the columns (fewer: only reachable
     states are kept). 0 counts entries into the regions instead. It is
     ignored with ``first_entries``.
+    ``pair_keep`` gives secret robots (by index) the pair model restricted to
+    the arcs of a mask per layer (see :func:`pair_arc_bounds`).
     """
     if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
         raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
@@ -366,6 +373,8 @@ def formulate(
     twin_cell_parts: list[np.ndarray] = []
     twin_trans_parts: list[np.ndarray] = []
     twin_models: dict[int, str] = {}
+    all_pairs: dict[int, list[sp.csr_matrix]] = {}
+    pair_keep = pair_keep or {}
     reason: str | None = "the task is the constant false" if trivially_false else None
 
     # Visit states: the real (non-pair) flows run on the product of the time-expanded network with
@@ -427,6 +436,7 @@ def formulate(
         else:
             P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
         pairs, pair_arcs = _pair_sweep(moves, P0, allowed, final_ok, initial_mode, h2)
+        all_pairs[j] = pairs
         if pairs[0].nnz == 0:
             reason = reason or f"no twin trajectory can hide robot {name} within the horizon"
         robot_layers = [np.asarray(P.sum(axis=1)).ravel() > 0 for P in pairs]
@@ -438,11 +448,11 @@ def formulate(
         # a few times more columns than the two synchronised flows, up to a size HiGHS handles well.
         n_pair = sum(pair_arcs)
         auto_pair = n_pair <= PAIR_FACTOR * split_arcs and n_pair <= PAIR_MAX_ARCS
-        use_pair = twin_model == "pair" or (twin_model == "auto" and auto_pair)
+        use_pair = twin_model == "pair" or (twin_model == "auto" and auto_pair) or j in pair_keep
         twin_models[j] = "pair" if use_pair else "split"
         if use_pair:
             fl = _Flow(("pair", j), j, False, True)
-            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts)
+            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts, pair_keep.get(j))
             flows.append(fl)
             _pair_conservation(b, fl, pairs, h2, n)
         else:
@@ -570,6 +580,8 @@ def formulate(
         infeasible_reason=reason,
         before=tuple(before),
         visit_bits=bits if tracked else None,
+        pairs=all_pairs,
+        options={"twin_model": twin_model, "first_entries": first_entries, "visit_states": visit_states},
     )
 
 
@@ -717,56 +729,75 @@ def _add_conservation(b, cols: np.ndarray, st: np.ndarray, in_node: np.ndarray, 
     b.add_block([(cols, mat)], 0, 0, names=[f"{prefix}_{v}" for v in nodes])
 
 
-def _add_pair_flow(b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list) -> None:
-    """Columns of the pair flow: one per compatible (robot move, twin move) between useful pairs."""
+def _pair_layer_arcs(moves: _Moves, before: sp.csr_matrix, after: sp.csr_matrix, s: int) -> tuple[np.ndarray, ...]:
+    """Pair arcs into layer s between useful pairs: (robot src, twin src, robot dst, twin dst, robot t, twin t).
+
+    Each is a compatible (robot option, twin option) out of a pair of ``before``:
+    any two options on odd sub-steps, the same label or two waits on even ones.
+    The order is deterministic, so a boolean mask over it selects arcs.
+    """
     n = moves.n
+    before = before.tocoo()
+    ts = moves.parity(s)
+    # options out of each cell for this parity: (cell, destination, transition, label)
+    opt_src = np.concatenate([np.arange(n), moves.src[ts]])
+    opt_dst = np.concatenate([np.arange(n), moves.dst[ts]])
+    opt_t = np.concatenate([np.full(n, -1), ts])
+    opt_lab = np.concatenate([np.full(n, -1), moves.label[ts]])
+    order = np.argsort(opt_src, kind="stable")
+    opt_src, opt_dst, opt_t, opt_lab = opt_src[order], opt_dst[order], opt_t[order], opt_lab[order]
+    ptr = np.searchsorted(opt_src, np.arange(n + 1))
+    pa, pb = before.row.astype(np.int64), before.col.astype(np.int64)
+    # robot options per pair
+    deg_a = ptr[pa + 1] - ptr[pa]
+    i1 = np.repeat(np.arange(len(pa)), deg_a)
+    oa = _ranges(ptr[pa], deg_a)
+    # twin options per (pair, robot option)
+    bb = pb[i1]
+    deg_b = ptr[bb + 1] - ptr[bb]
+    i2 = np.repeat(np.arange(len(i1)), deg_b)
+    ob = _ranges(ptr[bb], deg_b)
+    oa = oa[i2]
+    pair_i = i1[i2]
+    ok = np.ones(len(oa), dtype=bool)
+    if s % 2 == 0:  # the same label, or both stay
+        ok &= opt_lab[oa] == opt_lab[ob]
+    na, nb = opt_dst[oa], opt_dst[ob]
+    after_coo = after.tocoo()
+    ok &= np.isin(na * n + nb, after_coo.row.astype(np.int64) * n + after_coo.col)
+    oa, ob, pair_i = oa[ok], ob[ok], pair_i[ok]
+    return pa[pair_i], pb[pair_i], na[ok], nb[ok], opt_t[oa], opt_t[ob]
+
+
+def _add_pair_flow(
+    b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list,
+    keep: list[np.ndarray] | None = None,
+) -> None:
+    """Columns of the pair flow: one per compatible (robot move, twin move) between useful pairs.
+
+    ``keep`` (per layer s, a mask over :func:`_pair_layer_arcs`, index s - 1) drops arcs.
+    """
     net = problem.net
-    # options out of each cell per parity: (cell, destination, transition, label)
     for s in range(1, len(pairs)):
-        before, after = pairs[s - 1].tocoo(), pairs[s]
-        ts = moves.parity(s)
-        opt_src = np.concatenate([np.arange(n), moves.src[ts]])
-        opt_dst = np.concatenate([np.arange(n), moves.dst[ts]])
-        opt_t = np.concatenate([np.full(n, -1), ts])
-        opt_lab = np.concatenate([np.full(n, -1), moves.label[ts]])
-        order = np.argsort(opt_src, kind="stable")
-        opt_src, opt_dst, opt_t, opt_lab = opt_src[order], opt_dst[order], opt_t[order], opt_lab[order]
-        ptr = np.searchsorted(opt_src, np.arange(n + 1))
-        pa, pb = before.row.astype(np.int64), before.col.astype(np.int64)
-        # robot options per pair
-        deg_a = ptr[pa + 1] - ptr[pa]
-        i1 = np.repeat(np.arange(len(pa)), deg_a)
-        oa = _ranges(ptr[pa], deg_a)
-        # twin options per (pair, robot option)
-        bb = pb[i1]
-        deg_b = ptr[bb + 1] - ptr[bb]
-        i2 = np.repeat(np.arange(len(i1)), deg_b)
-        ob = _ranges(ptr[bb], deg_b)
-        oa = oa[i2]
-        pair_i = i1[i2]
-        ok = np.ones(len(oa), dtype=bool)
-        if s % 2 == 0:  # the same label, or both stay
-            ok &= opt_lab[oa] == opt_lab[ob]
-        na, nb = opt_dst[oa], opt_dst[ob]
-        after_coo = after.tocoo()
-        ok &= np.isin(na * n + nb, after_coo.row.astype(np.int64) * n + after_coo.col)
-        oa, ob, pair_i, na, nb = oa[ok], ob[ok], pair_i[ok], na[ok], nb[ok]
-        t_r, t_t = opt_t[oa], opt_t[ob]
+        pa, pb, na, nb, t_r, t_t = _pair_layer_arcs(moves, pairs[s - 1], pairs[s], s)
+        if keep is not None:
+            sel = keep[s - 1]
+            pa, pb, na, nb, t_r, t_t = pa[sel], pb[sel], na[sel], nb[sel], t_r[sel], t_t[sel]
         cost = _pad(problem.weights, 0.0)[t_r]
         cols = b.add_cols(
-            len(oa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
+            len(pa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
             twin=False, substep=s, transition=t_r, cell=na,
             names=[f"p_{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
-                   for x, y, u, v in zip(pa[pair_i], na, pb[pair_i], nb)],
+                   for x, y, u, v in zip(pa, na, pb, nb)],
         )
         tcells.append(nb)
         ttrans.append(t_t)
         fl.cols.append(cols)
         fl.substep.append(np.full(len(cols), s))
-        fl.src.append(pa[pair_i])
+        fl.src.append(pa)
         fl.dst.append(na)
         fl.trans.append(t_r)
-        fl.tsrc.append(pb[pair_i])
+        fl.tsrc.append(pb)
         fl.tdst.append(nb)
         fl.ttrans.append(t_t)
 
@@ -821,6 +852,109 @@ def _separate_finals(b: MILPBuilder, real: _Flow, twin: _Flow, h2: int, n: int, 
             b.add_row(coefs, lower=0, upper=0, name=f"same_final_{name}_{c}")
         elif r_sel.any() and t_sel.any():
             b.add_row(coefs, upper=1, name=f"apart_{name}_{c}")
+
+
+def _min_plus(keys: np.ndarray, vals: np.ndarray, src: np.ndarray, w: np.ndarray, dst: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """One relaxation step over arcs ``src -> dst`` of weight ``w``: per destination key the least value."""
+    through = _lookup(keys, vals, src) + w
+    out_keys, inv = np.unique(dst, return_inverse=True)
+    out = np.full(len(out_keys), np.inf)
+    np.minimum.at(out, inv, through)
+    return out_keys, out
+
+
+def _lookup(keys: np.ndarray, vals: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """``vals`` at ``query`` for sorted ``keys``, +inf where a key is missing."""
+    if len(keys) == 0:
+        return np.full(len(query), np.inf)
+    i = np.minimum(np.searchsorted(keys, query), len(keys) - 1)
+    return np.where(keys[i] == query, vals[i], np.inf)
+
+
+@dataclass(frozen=True)
+class PairBound:
+    """What the LP relaxation says about one split robot: its share of the bound and its useful pair arcs."""
+
+    beta: float  # every plan pays at least this much above the LP value for this robot's pair
+    keep: list[np.ndarray] | None  # per layer, the pair arcs on some plan of cost <= upper (None: no upper bound)
+    n_arcs: int  # how many arcs ``keep`` selects
+
+
+def pair_arc_bounds(
+    problem: Problem, model: ILPModel, reduced_costs: np.ndarray, lp_value: float, upper: float | None = None
+) -> tuple[float, dict[int, PairBound]]:
+    """A Lagrangian bound from the LP relaxation, and per split robot the pair arcs a plan of cost <= upper can use.
+
+    With ``rc = c - A^T y`` from an optimal LP dual ``y``, every integer
+    solution costs at least ``lp_value`` plus, per column, ``|rc|`` times its
+    distance from the bound the LP left it at (each term >= 0). A split
+    robot's plan and its twin's are one trajectory of its pair network, and
+    their columns' terms add up to at least ``beta`` = the least
+    reduced cost of a pair trajectory (a min-plus sweep over the pair arcs,
+    an arc's reduced cost being its robot column's plus its twin column's)
+    plus ``|rc|`` of the robot's columns with ``rc < 0`` (at their upper
+    bound 1). So ``lp_value + sum(beta)`` is a lower bound, and with an
+    upper bound U a pair arc whose cheapest trajectory exceeds
+    ``U - lp_value - (the other robots' beta)`` lies on no plan worth having.
+    This is reduced-cost fixing lifted from the split model to the pair
+    model, whose LP is tight on security.
+    """
+    net = problem.net
+    n = net.n_places
+    h2 = 2 * problem.horizon
+    cm = model.milp.columns
+    moves = _Moves.of(problem)
+    rc = np.asarray(reduced_costs, dtype=float)
+    source = np.where(cm.transition >= 0, _pad(net.src, 0)[cm.transition], cm.cell)
+    key = (cm.substep.astype(np.int64) * n + source) * n + cm.cell
+    sweeps: dict[int, tuple] = {}
+    for j, kind in model.twin_models.items():
+        if kind != "split":
+            continue
+        mine = (cm.robot == j) & (cm.kind != AUX)
+        tables = []
+        for twin in (False, True):
+            sel = mine & (cm.twin == twin)
+            # the robot's flow has one column per arc and visit state: the least reduced cost bounds them all
+            k, inv = np.unique(key[sel], return_inverse=True)
+            v = np.full(len(k), np.inf)
+            np.minimum.at(v, inv, rc[sel])
+            tables.append((k, v))
+        kneg = float(-rc[mine][rc[mine] < 0].sum())
+        pairs = model.pairs[j]
+        arcs, weights = [], []
+        for s in range(1, h2 + 1):
+            pa, pb, na, nb, _, _ = _pair_layer_arcs(moves, pairs[s - 1], pairs[s], s)
+            w = (_lookup(*tables[0], (s * n + pa) * n + na) + _lookup(*tables[1], (s * n + pb) * n + nb))
+            arcs.append((pa * n + pb, na * n + nb))
+            weights.append(w)
+        first = pairs[0].tocoo()
+        nodes0 = np.unique(first.row.astype(np.int64) * n + first.col)
+        fwd = [(nodes0, np.zeros(len(nodes0)))]
+        for (src, dst), w in zip(arcs, weights):
+            fwd.append(_min_plus(*fwd[-1], src, w, dst))
+        bwd = [None] * (h2 + 1)
+        bwd[h2] = (fwd[h2][0], np.zeros(len(fwd[h2][0])))
+        for s in range(h2, 0, -1):
+            src, dst = arcs[s - 1]
+            bwd[s - 1] = _min_plus(*bwd[s], dst, weights[s - 1], src)
+        best = float(bwd[0][1].min()) if len(bwd[0][1]) else np.inf
+        sweeps[j] = (max(best + kneg, 0.0), kneg, arcs, weights, fwd, bwd)
+    total = sum(v[0] for v in sweeps.values())
+    out: dict[int, PairBound] = {}
+    for j, (beta, kneg, arcs, weights, fwd, bwd) in sweeps.items():
+        if upper is None or not np.isfinite(beta):
+            out[j] = PairBound(beta, None, 0)
+            continue
+        budget = upper - lp_value - (total - beta) + 1e-6 * max(1.0, abs(upper))
+        keep = []
+        for s in range(1, h2 + 1):
+            src, dst = arcs[s - 1]
+            through = _lookup(*fwd[s - 1], src) + weights[s - 1] + _lookup(*bwd[s], dst) + kneg
+            keep.append(through <= budget)
+        out[j] = PairBound(beta, keep, int(sum(int(k.sum()) for k in keep)))
+    return lp_value + total, out
 
 
 def _tseitin(b: MILPBuilder, f: Formula, atom_var: dict[Atom, int], out: list[tuple[int, Formula]]) -> int:
@@ -968,6 +1102,8 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
     ax = m.A @ x
     if np.any(ax < m.row_lower - 1e-6) or np.any(ax > m.row_upper + 1e-6):
         return None
+    if np.any(x < m.col_lower - 1e-6) or np.any(x > m.col_upper + 1e-6):
+        return None
     return x
 
 
@@ -998,15 +1134,16 @@ class CompactILP:
 
     name = "ilp"
     warm_start: bool = True
+    lp_guided: bool = True  # with an incumbent, let the LP relaxation move loose split robots to pair models
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         t0 = time.perf_counter()
         model = formulate(problem)
         build_time = time.perf_counter() - t0
-        milp = model.milp
         notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
         backend = get_backend(options.solver)
         if model.infeasible_reason is not None:  # the reachability sweeps already prove it
+            milp = model.milp
             stats = SolveStats(engine=self.name, solver=None, raw_status="pruned", build_time=build_time,
                                n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
                                notes=tuple(notes))
@@ -1015,16 +1152,33 @@ class CompactILP:
         if self.warm_start:
             start, note, proven = _warm_start(problem, model, options)
             notes.append(note)
+        lp_time, lp_bound = 0.0, None
+        if self.lp_guided and start is not None and "split" in model.twin_models.values():
+            t1 = time.perf_counter()
+            model, start, lp_bound, note = _lp_guided(problem, model, start, options.time_limit)
+            lp_time = time.perf_counter() - t1
+            notes.append(note)
+        milp = model.milp
+        incumbent = float(milp.c @ start + milp.offset) if start is not None else None
+        if lp_bound is not None and incumbent is not None and lp_bound >= incumbent - 1e-9:
+            # the LP bound meets the incumbent: it is optimal, no branch and bound needed
+            stats = SolveStats(
+                engine=self.name, solver="highs", raw_status="lp bound", build_time=build_time, solve_time=lp_time,
+                gap=0.0, bound=lp_bound, n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
+                nodes=0, notes=tuple(notes),
+            )
+            paths, twins = decode(problem, model, start)
+            return EngineResult("optimal", problem.horizon, tuple(paths), twins, incumbent, stats)
         highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
-        progress: Callable[[dict], None] | None = options.progress
+        limit = None if options.time_limit is None else max(options.time_limit - lp_time, 0.1)
         res = backend.solve(
             milp,
-            SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose,
-                          mip_start=start, progress=progress, params={"highs": highs}),
+            SolverOptions(limit, options.threads, options.mip_gap, options.seed, options.verbose,
+                          mip_start=start, progress=options.progress, params={"highs": highs}),
         )
         stats = SolveStats(
             engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
-            solve_time=res.time, gap=res.gap, bound=res.bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
+            solve_time=res.time + lp_time, gap=res.gap, bound=res.bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
             n_nonzeros=milp.n_nonzeros, nodes=res.nodes, notes=tuple(notes),
         )
         if res.x is None:
@@ -1032,3 +1186,74 @@ class CompactILP:
             return EngineResult(res.status, problem.horizon, None, {}, None, stats, reasons)
         paths, twins = decode(problem, model, res.x)
         return EngineResult(res.status, problem.horizon, tuple(paths), twins, res.objective, stats)
+
+
+def _integral_objective(milp: MILP) -> bool:
+    """Whether every solution's cost is an integer (integer costs on integer columns only)."""
+    on = milp.c != 0
+    return bool(np.all(milp.integrality[on] > 0) and np.all(milp.c[on] == np.round(milp.c[on]))
+                and float(milp.offset).is_integer())
+
+
+def _lp_guided(
+    problem: Problem, model: ILPModel, start: np.ndarray, time_limit: float | None
+) -> tuple[ILPModel, np.ndarray, float | None, str]:
+    """Use the LP relaxation and the incumbent to bound the optimum and shrink the model.
+
+    The split model's LP can hide a robot with a twin that exists only in
+    aggregate (one move spread over several sub-steps). Its reduced costs
+    give a bound above the LP value (:func:`pair_arc_bounds`) and, with the
+    incumbent's cost, the few pair arcs on which such a robot can still be
+    part of a plan as good: those robots get the (tight) pair model on these
+    arcs. Every other column whose reduced cost alone exceeds the remaining
+    gap is fixed at the bound the LP left it at (reduced-cost fixing), which
+    keeps the new model's LP quick. Returns the model to solve, its start, a
+    proven lower bound (rounded up when costs are integers) and a note.
+    """
+    from ..solvers.highs import relax
+
+    milp = model.milp
+    upper = float(milp.c @ start + milp.offset)
+    raw, value, rc = relax(milp, time_limit, HIGHS_PARAMS)
+    if value is None:
+        return model, start, None, f"no LP guidance (LP relaxation: {raw})"
+    lower, per_robot = pair_arc_bounds(problem, model, rc, value, upper)
+    bound = float(np.ceil(lower - 1e-6)) if _integral_objective(milp) else lower
+    if bound >= upper - 1e-9:
+        return model, start, bound, f"LP bound {bound:g} meets the incumbent"
+    columns = {j: int(np.sum(milp.columns.robot == j)) for j in per_robot}
+    keep = {j: pb.keep for j, pb in per_robot.items()
+            if pb.beta > 1e-6 and pb.keep is not None and pb.n_arcs <= min(PAIR_MAX_ARCS, PAIR_FACTOR * columns[j])}
+    tighter = formulate(problem, **model.options, pair_keep=keep) if keep else model
+    # A column of split robot r can take up r's whole share of the gap (beta_r included), any other the rest.
+    slack = upper - lower + 1e-6 * max(1.0, abs(upper))
+    share = np.full(milp.n_cols, slack)
+    for j, pb in per_robot.items():
+        share[milp.columns.robot == j] += pb.beta
+    old_cols, new_cols = _common_columns(model, tighter)
+    m = tighter.milp
+    col_lower, col_upper = m.col_lower.copy(), m.col_upper.copy()
+    integer = m.integrality[new_cols] > 0  # a continuous column could move by less than 1
+    old_cols, new_cols = old_cols[integer], new_cols[integer]
+    r, room = rc[old_cols], share[old_cols]
+    col_upper[new_cols[r > room]] = col_lower[new_cols[r > room]]
+    col_lower[new_cols[r < -room]] = col_upper[new_cols[r < -room]]
+    fixed = int(np.sum(col_lower != col_upper) - np.sum(m.col_lower != m.col_upper)) * -1
+    tighter = dataclasses.replace(tighter, milp=dataclasses.replace(m, col_lower=col_lower, col_upper=col_upper))
+    x = encode(problem, tighter, *decode(problem, model, start))
+    if x is None:  # cannot happen for a feasible start of cost <= upper; stay with the model that has it
+        return model, start, bound, f"LP bound {bound:g}"
+    note = f"LP bound {bound:g}; {fixed} columns fixed by reduced cost"
+    if keep:
+        names = ", ".join(problem.robots[j] for j in keep)
+        note += f"; pair model on {sum(per_robot[j].n_arcs for j in keep)} arcs for {names}"
+    return tighter, x, bound, note
+
+
+def _common_columns(old: ILPModel, new: ILPModel) -> tuple[np.ndarray, np.ndarray]:
+    """Columns of the same arc in both models (the flows that ``new`` did not rebuild): old and new indices."""
+    pairs = [(col, new.arc_index[k]) for k, col in old.arc_index.items() if k in new.arc_index]
+    if not pairs:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    both = np.asarray(pairs, dtype=np.int64)
+    return both[:, 0], both[:, 1]

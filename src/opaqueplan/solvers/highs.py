@@ -10,7 +10,17 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, importable
+from .base import (
+    ERROR,
+    FEASIBLE,
+    INFEASIBLE,
+    OPTIMAL,
+    TIME_LIMIT,
+    SolverOptions,
+    SolverResult,
+    importable,
+    relative_gap,
+)
 
 # HighsModelStatus name -> project status; "time_limit" becomes "feasible"
 # below when an incumbent exists (a time limit with a solution is a result).
@@ -135,11 +145,20 @@ class HighsBackend:
         mip = bool(milp.integrality.any())
         gap = float(info.mip_gap) if mip and x is not None else (0.0 if x is not None else None)
         bound = float(info.mip_dual_bound) if mip else (float(info.objective_function_value) if x is not None else None)
+        objective = float(milp.c @ x + milp.offset) if x is not None else None
+        if objective is not None and bound is not None and abs(objective - info.objective_function_value) > 1e-6 * max(
+            1.0, abs(objective)
+        ):
+            # Given a MIP start, HiGHS 1.16 can drop a constant of its presolved objective (seen with the
+            # aggregator and parallel-column reductions): its objective and bound are then off by the same
+            # constant. The solution itself is right, so the objective is recomputed and the bound shifted.
+            bound += objective - float(info.objective_function_value)
+            gap = relative_gap(objective, bound)
         return SolverResult(
             status=status,
             raw_status=raw,
             x=x,
-            objective=float(info.objective_function_value) if x is not None else None,
+            objective=objective,
             bound=bound,
             gap=gap,
             time=elapsed,
@@ -155,3 +174,25 @@ class HighsBackend:
         for i, name in enumerate(milp.row_names):
             h.passRowName(i, name)
         h.writeModel(path)
+
+
+def relax(milp: MILP, time_limit: float | None = None, params: dict | None = None
+          ) -> tuple[str, float | None, np.ndarray | None]:
+    """The LP relaxation of ``milp``: (raw status, optimal value, reduced costs ``c - A^T y``), or Nones.
+
+    >>> from opaqueplan.engines.ilp import build
+    >>> from opaqueplan.examples import paper_problem
+    >>> milp = build(paper_problem(secret=("r1",)))
+    >>> status, value, rc = relax(milp)
+    >>> status, round(value, 6), len(rc) == milp.n_cols
+    ('kOptimal', 6.0, True)
+    """
+    import dataclasses
+
+    relaxed = dataclasses.replace(milp, integrality=np.zeros_like(milp.integrality))
+    h = HighsBackend().make(relaxed, SolverOptions(time_limit=time_limit, params={"highs": params or {}}))
+    h.run()
+    raw = h.getModelStatus().name
+    if raw != "kOptimal":
+        return raw, None, None
+    return raw, float(h.getInfo().objective_function_value), np.asarray(h.getSolution().col_dual, dtype=float)
