@@ -16,6 +16,7 @@ from opaqueplan.milp import AUX, FIRE, WAIT
 from opaqueplan.observation import ObservationModel
 from opaqueplan.problem import Problem
 from opaqueplan.solvers import SolverOptions, get_backend
+from opaqueplan.verify import verify
 from opaqueplan.workspace import Workspace
 
 
@@ -222,3 +223,58 @@ def test_visit_states_tighten_the_relaxation_and_take_the_warm_start():
     assert x is not None and states.milp.c @ x == pytest.approx(search.cost)
     back, _ = ilp_mod.decode(problem, states, x)
     assert back == list(search.paths)
+
+
+def _guided(problem: Problem):
+    """The split model, search's optimal plan as its start, and what the LP guidance makes of them."""
+    model = ilp_mod.formulate(problem, twin_model="split")
+    best = get_engine("search").solve(problem, SolveOptions())
+    if best.paths is None:
+        return None
+    start = ilp_mod.encode(problem, model, list(best.paths), best.twins)
+    assert start is not None and model.milp.c @ start == pytest.approx(best.cost)
+    return best.cost, (model, start), ilp_mod._lp_guided(problem, model, start, None)
+
+
+def _check_guidance(problem: Problem) -> str:
+    """The LP guidance at the tightest incumbent (the optimum) keeps the optimum, and no cheaper plan appears."""
+    out = _guided(problem)
+    if out is None:
+        return ""
+    optimum, (model, _), (tighter, start, bound, note) = out
+    assert bound <= optimum + 1e-9  # a lower bound
+    if "meets the incumbent" in note:
+        assert tighter is model and bound == pytest.approx(optimum)
+        return note
+    assert "columns fixed" in note  # the optimal start survived the pruning: no fallback
+    assert tighter.milp.c @ start == pytest.approx(optimum)
+    cold = get_backend("highs").solve(tighter.milp, SolverOptions())
+    assert cold.status == "optimal" and cold.objective == pytest.approx(optimum)
+    paths, twins = ilp_mod.decode(problem, tighter, cold.x)
+    plan = opaqueplan.Plan.from_paths(problem, problem.horizon, paths, twins, status="optimal", engine="ilp")
+    assert plan.cost == pytest.approx(optimum)
+    assert verify(problem, plan).ok
+    return note
+
+
+@pytest.mark.parametrize("args", [(6, 3, 6, 0, "final"), (6, 3, 6, 11, "final"), (8, 4, 8, 6, "final"),
+                                  (8, 4, 8, 7, "final"), (8, 3, 8, 5, "initial"), (8, 4, 8, 0, "initial")],
+                         ids=str)
+def test_lp_guidance_keeps_the_optimum(args):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from instances import random_problem
+
+    rows, robots, h, seed, hide = args
+    note = _check_guidance(random_problem(rows, rows, robots, 2, h, seed, hide=hide))
+    if args[:4] == (8, 4, 8, 6):  # the split LP hides r2 with a twin that exists only in aggregate
+        assert "pair model on 336 arcs for r2" in note
+
+
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(problem=small_problems())
+def test_lp_guidance_keeps_the_optimum_on_random_maps(problem):
+    if problem.secret:
+        _check_guidance(problem)
