@@ -1,6 +1,6 @@
 """The benchmark suite: instances x engines x solver backends, several runs each.
 
-    python benchmarks/suite.py                 # everything (about 25 minutes on 2 cores)
+    python benchmarks/suite.py                 # everything (about 9 minutes on 2 cores)
     python benchmarks/suite.py --quick         # one run each, small instances only (about 1 minute)
     python benchmarks/suite.py --only 10x10    # instances whose name contains '10x10'
 

@@ -29,6 +29,10 @@ parity (unobservable on odd sub-steps, observable on even ones).
 * The task: top-level clauses that are disjunctions of atoms become covering
   rows, ``!final(R)`` removes final nodes; anything else is encoded with
   atom indicator variables and a Tseitin encoding of the formula.
+* LP guidance: with an incumbent (the warm start), the LP relaxation's
+  reduced costs bound the optimum from below, move split robots that the LP
+  hides only in aggregate to the pair model on the few pair arcs that can
+  still pay, and fix the columns that cannot (:func:`pair_arc_bounds`).
 
 Examples
 --------
@@ -52,6 +56,7 @@ from ..milp import AUX, FIRE, MILP, WAIT, MILPBuilder
 from ..plan import SolveStats
 from ..problem import Problem
 from ..solvers import SolverOptions, get_backend
+from ..solvers.base import relative_gap
 from ..spec import And as AndF
 from ..spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
 from .base import EngineResult, SolveOptions
@@ -1160,6 +1165,9 @@ class CompactILP:
             notes.append(note)
         milp = model.milp
         incumbent = float(milp.c @ start + milp.offset) if start is not None else None
+        if options.progress is not None and lp_bound is not None:
+            options.progress({"incumbent": incumbent, "bound": lp_bound, "gap": relative_gap(incumbent, lp_bound),
+                              "time": lp_time, "nodes": 0})
         if lp_bound is not None and incumbent is not None and lp_bound >= incumbent - 1e-9:
             # the LP bound meets the incumbent: it is optimal, no branch and bound needed
             stats = SolveStats(
