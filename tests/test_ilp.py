@@ -278,3 +278,22 @@ def test_lp_guidance_keeps_the_optimum(args):
 def test_lp_guidance_keeps_the_optimum_on_random_maps(problem):
     if problem.secret:
         _check_guidance(problem)
+
+
+def test_a_solver_stopped_before_the_start_still_returns_the_start(monkeypatch):
+    """A time limit that stops the solver before it takes the warm start: the (checked) start is the plan."""
+    from opaqueplan.solvers.base import SolverResult
+
+    class Stopped:
+        name = "highs"
+
+        def solve(self, milp, options):
+            assert options.mip_start is not None
+            return SolverResult(status="time_limit", raw_status="kTimeLimit", x=None, objective=None, bound=5.0,
+                                gap=None, time=0.0)
+
+    monkeypatch.setattr(ilp_mod, "get_backend", lambda name: Stopped())
+    monkeypatch.setattr(ilp_mod.CompactILP, "lp_guided", False)
+    plan = opaqueplan.solve(paper_problem(secret=("r1",)), engine="ilp", time_limit=5)
+    assert plan.status == "feasible" and plan.cost == 6 and plan.report.ok
+    assert plan.stats.bound == 5.0 and plan.stats.gap == pytest.approx(1 / 6)

@@ -250,8 +250,9 @@ class ILPModel:
     before: tuple[tuple[tuple, frozenset[int], dict[int, int], np.ndarray | None], ...] = ()
     # visit states: per cell the bit mask of the tracked groups it belongs to (None: no visit states)
     visit_bits: np.ndarray | None = None
-    # per secret robot, its useful (robot cell, twin cell) pairs per layer
+    # per secret robot, its useful (robot cell, twin cell) pairs per layer, and how many pair arcs join them
     pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    pair_arcs: dict[int, int] = field(default_factory=dict)
     # the formulate() arguments that built it (twin_model, first_entries, visit_states)
     options: dict = field(default_factory=dict)
 
@@ -323,6 +324,7 @@ HIGHS_PROVE_ONLY = {
     "mip_heuristic_effort": 0.0, "mip_heuristic_run_rens": False, "mip_heuristic_run_rins": False,
     "mip_heuristic_run_root_reduced_cost": False, "mip_heuristic_run_feasibility_jump": False,
 }
+PAIR_SWEEP_MAX = 3_000_000  # LP guidance: pair networks up to this many arcs are swept (about 0.3 s per 300,000)
 MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3 states per node)
 
 
@@ -379,6 +381,7 @@ def formulate(
     twin_trans_parts: list[np.ndarray] = []
     twin_models: dict[int, str] = {}
     all_pairs: dict[int, list[sp.csr_matrix]] = {}
+    all_pair_arcs: dict[int, int] = {}
     pair_keep = pair_keep or {}
     reason: str | None = "the task is the constant false" if trivially_false else None
 
@@ -452,6 +455,7 @@ def formulate(
         # The pair flow is exact per trajectory pair and its LP bound far tighter, so it is worth
         # a few times more columns than the two synchronised flows, up to a size HiGHS handles well.
         n_pair = sum(pair_arcs)
+        all_pair_arcs[j] = int(n_pair)
         auto_pair = n_pair <= PAIR_FACTOR * split_arcs and n_pair <= PAIR_MAX_ARCS
         use_pair = twin_model == "pair" or (twin_model == "auto" and auto_pair) or j in pair_keep
         twin_models[j] = "pair" if use_pair else "split"
@@ -586,6 +590,7 @@ def formulate(
         before=tuple(before),
         visit_bits=bits if tracked else None,
         pairs=all_pairs,
+        pair_arcs=all_pair_arcs,
         options={"twin_model": twin_model, "first_entries": first_entries, "visit_states": visit_states},
     )
 
@@ -915,7 +920,7 @@ def pair_arc_bounds(
     key = (cm.substep.astype(np.int64) * n + source) * n + cm.cell
     sweeps: dict[int, tuple] = {}
     for j, kind in model.twin_models.items():
-        if kind != "split":
+        if kind != "split" or model.pair_arcs.get(j, 0) > PAIR_SWEEP_MAX:  # too many to sweep: no share
             continue
         mine = (cm.robot == j) & (cm.kind != AUX)
         tables = []
@@ -1160,7 +1165,9 @@ class CompactILP:
         lp_time, lp_bound = 0.0, None
         if self.lp_guided and start is not None and "split" in model.twin_models.values():
             t1 = time.perf_counter()
-            model, start, lp_bound, note = _lp_guided(problem, model, start, options.time_limit)
+            # at most half the time limit: the solver must still have time to start from the incumbent
+            lp_limit = options.time_limit / 2 if options.time_limit is not None else None
+            model, start, lp_bound, note = _lp_guided(problem, model, start, lp_limit)
             lp_time = time.perf_counter() - t1
             notes.append(note)
         milp = model.milp
@@ -1184,16 +1191,24 @@ class CompactILP:
             SolverOptions(limit, options.threads, options.mip_gap, options.seed, options.verbose,
                           mip_start=start, progress=options.progress, params={"highs": highs}),
         )
+        x, status, objective, bound, gap = res.x, res.status, res.objective, res.bound, res.gap
+        if lp_bound is not None and (bound is None or lp_bound > bound):
+            bound = lp_bound
+        if x is None and start is not None and status == "time_limit":
+            # stopped before it even took the start: the start is still a checked plan
+            x, status, objective = start, "feasible", incumbent
+        if x is not None and bound is not None and status != "optimal":
+            gap = relative_gap(objective, bound)
         stats = SolveStats(
             engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
-            solve_time=res.time + lp_time, gap=res.gap, bound=res.bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
+            solve_time=res.time + lp_time, gap=gap, bound=bound, n_vars=milp.n_cols, n_rows=milp.n_rows,
             n_nonzeros=milp.n_nonzeros, nodes=res.nodes, notes=tuple(notes),
         )
-        if res.x is None:
+        if x is None:
             reasons = (model.infeasible_reason,) if res.status == "infeasible" and model.infeasible_reason else ()
-            return EngineResult(res.status, problem.horizon, None, {}, None, stats, reasons)
-        paths, twins = decode(problem, model, res.x)
-        return EngineResult(res.status, problem.horizon, tuple(paths), twins, res.objective, stats)
+            return EngineResult(status, problem.horizon, None, {}, None, stats, reasons)
+        paths, twins = decode(problem, model, x)
+        return EngineResult(status, problem.horizon, tuple(paths), twins, objective, stats)
 
 
 def _integral_objective(milp: MILP) -> bool:
