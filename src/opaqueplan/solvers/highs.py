@@ -178,7 +178,14 @@ class HighsBackend:
 
 def relax(milp: MILP, time_limit: float | None = None, params: dict | None = None
           ) -> tuple[str, float | None, np.ndarray | None]:
-    """The LP relaxation of ``milp``: (raw status, optimal value, reduced costs ``c - A^T y``), or Nones.
+    """The LP relaxation of ``milp``: (raw status, lower bound, reduced costs ``c - A^T y``), or Nones.
+
+    The bound is the dual objective of HiGHS's row duals ``y`` after
+    dropping any of the wrong sign (within tolerances they may occur): by
+    weak duality it bounds every solution whatever the solver's tolerances,
+    and ``c @ x - bound`` splits into one term >= 0 per row and per column
+    (``|rc_j|`` times the column's distance from the bound ``rc_j`` points
+    to), which is what reduced-cost arguments need.
 
     >>> from opaqueplan.engines.ilp import build
     >>> from opaqueplan.examples import paper_problem
@@ -195,4 +202,14 @@ def relax(milp: MILP, time_limit: float | None = None, params: dict | None = Non
     raw = h.getModelStatus().name
     if raw != "kOptimal":
         return raw, None, None
-    return raw, float(h.getInfo().objective_function_value), np.asarray(h.getSolution().col_dual, dtype=float)
+    lo, hi = milp.row_lower, milp.row_upper
+    y = np.asarray(h.getSolution().row_dual, dtype=float)
+    y = np.where(np.isfinite(lo), y, np.minimum(y, 0.0))  # y > 0 needs a finite lower side, y < 0 an upper
+    y = np.where(np.isfinite(hi), y, np.maximum(y, 0.0))
+    rc = milp.c - milp.A.T @ y
+    rows = np.where(y > 0, y * np.where(np.isfinite(lo), lo, 0.0), y * np.where(np.isfinite(hi), hi, 0.0))
+    cl, cu = milp.col_lower, milp.col_upper
+    if np.any((rc > 0) & ~np.isfinite(cl)) or np.any((rc < 0) & ~np.isfinite(cu)):
+        return raw, None, None  # no finite bound from these duals
+    cols = np.where(rc > 0, rc * np.where(np.isfinite(cl), cl, 0.0), rc * np.where(np.isfinite(cu), cu, 0.0))
+    return raw, float(rows.sum() + cols.sum() + milp.offset), rc
