@@ -896,9 +896,10 @@ def pair_arc_bounds(
 ) -> tuple[float, dict[int, PairBound]]:
     """A Lagrangian bound from the LP relaxation, and per split robot the pair arcs a plan of cost <= upper can use.
 
-    With ``rc = c - A^T y`` from an optimal LP dual ``y``, every integer
-    solution costs at least ``lp_value`` plus, per column, ``|rc|`` times its
-    distance from the bound the LP left it at (each term >= 0). A split
+    With row duals ``y`` of the right signs, ``rc = c - A^T y`` and
+    ``lp_value`` their dual objective (see ``solvers.highs.relax``), every
+    integer solution costs at least ``lp_value`` plus, per column, ``|rc|``
+    times its distance from the bound ``rc`` points to (each term >= 0). A split
     robot's plan and its twin's are one trajectory of its pair network, and
     their columns' terms add up to at least ``beta`` = the least
     reduced cost of a pair trajectory (a min-plus sweep over the pair arcs,
