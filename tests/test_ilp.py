@@ -270,7 +270,7 @@ def test_lp_guidance_keeps_the_optimum(args):
     rows, robots, h, seed, hide = args
     note = _check_guidance(random_problem(rows, rows, robots, 2, h, seed, hide=hide))
     if args[:4] == (8, 4, 8, 6):  # the split LP hides r2 with a twin that exists only in aggregate
-        assert "pair model on 336 arcs for r2" in note
+        assert note.endswith("pair model on 751 arcs for r1, r2")
 
 
 @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

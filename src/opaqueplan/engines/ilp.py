@@ -461,7 +461,8 @@ def formulate(
         twin_models[j] = "pair" if use_pair else "split"
         if use_pair:
             fl = _Flow(("pair", j), j, False, True)
-            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts, pair_keep.get(j))
+            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts, pair_keep.get(j),
+                           bits if tracked else None, len(tracked))
             flows.append(fl)
             _pair_conservation(b, fl, pairs, h2, n)
         else:
@@ -567,8 +568,10 @@ def formulate(
         cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
         if fl.key[0] == "pair":
             tsrc, tdst = fl.cat("tsrc"), fl.cat("tdst")
-            for col, s, a, c, ta, tc in zip(cols, st, src, dst, tsrc, tdst):
-                arc_index[(fl.key, int(s), int(a), int(c), int(ta), int(tc))] = int(col)
+            states = fl.cat("msrc") if fl.msrc else None
+            for i, (col, s, a, c, ta, tc) in enumerate(zip(cols, st, src, dst, tsrc, tdst)):
+                key = (fl.key, int(s), int(a), int(c), int(ta), int(tc))
+                arc_index[key if states is None else (*key, int(states[i]))] = int(col)
         elif fl.msrc:
             for col, s, a, c, v in zip(cols, st, src, dst, fl.cat("msrc")):
                 arc_index[(fl.key, int(s), int(a), int(c), int(v))] = int(col)
@@ -781,24 +784,42 @@ def _pair_layer_arcs(moves: _Moves, before: sp.csr_matrix, after: sp.csr_matrix,
 
 def _add_pair_flow(
     b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list,
-    keep: list[np.ndarray] | None = None,
+    keep: list[np.ndarray] | None = None, bits: np.ndarray | None = None, n_tracked: int = 0,
 ) -> None:
     """Columns of the pair flow: one per compatible (robot move, twin move) between useful pairs.
 
     ``keep`` (per layer s, a mask over :func:`_pair_layer_arcs`, index s - 1) drops arcs.
+    With ``bits`` the flow runs on (pair, covering groups the robot visited) nodes, as the
+    other real flows do (:func:`_add_state_flow`); the twin's cells visit nothing.
     """
     net = problem.net
+    n = moves.n
+    k = 1 << n_tracked if bits is not None else 1
+    fl.n_masks = k
+    first = pairs[0].tocoo()
+    reach = np.unique(first.row.astype(np.int64) * n + first.col) * k  # (pair, state) keys: nothing visited yet
     for s in range(1, len(pairs)):
         pa, pb, na, nb, t_r, t_t = _pair_layer_arcs(moves, pairs[s - 1], pairs[s], s)
         if keep is not None:
             sel = keep[s - 1]
             pa, pb, na, nb, t_r, t_t = pa[sel], pb[sel], na[sel], nb[sel], t_r[sel], t_t[sel]
+        if bits is not None:  # one arc per reachable state at its source pair
+            lo = np.searchsorted(reach, (pa * n + pb) * k)
+            count = np.searchsorted(reach, (pa * n + pb) * k + k) - lo
+            arc_i = np.repeat(np.arange(len(pa)), count)
+            m = reach[_ranges(lo, count)] % k
+            pa, pb, na, nb, t_r, t_t = pa[arc_i], pb[arc_i], na[arc_i], nb[arc_i], t_r[arc_i], t_t[arc_i]
+            md = m | bits[na]
+            reach = np.unique((na * n + nb) * k + md)
+            fl.msrc.append(m)
+            fl.mdst.append(md)
         cost = _pad(problem.weights, 0.0)[t_r]
+        states = fl.msrc[-1] if bits is not None else np.zeros(len(pa), dtype=np.int64)
         cols = b.add_cols(
             len(pa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
             twin=False, substep=s, transition=t_r, cell=na,
             names=[f"p_{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
-                   for x, y, u, v in zip(pa, na, pb, nb)],
+                   + (f"_v{m}" if bits is not None else "") for x, y, u, v, m in zip(pa, na, pb, nb, states)],
         )
         tcells.append(nb)
         ttrans.append(t_t)
@@ -828,8 +849,11 @@ def _pair_conservation(b: MILPBuilder, fl: _Flow, pairs, h2: int, n: int) -> Non
     first = st == 1
     b.add_row((cols[first], np.ones(int(first.sum()))), lower=1, upper=1, name=f"start_{fl.key}")
     nn = n * n
-    in_node = st * nn + dst * n + tdst
-    out_node = (st - 1) * nn + src * n + tsrc
+    k = fl.n_masks
+    msrc = fl.cat("msrc") if fl.msrc else np.zeros_like(src)
+    mdst = fl.cat("mdst") if fl.mdst else np.zeros_like(dst)
+    in_node = (st * nn + dst * n + tdst) * k + mdst
+    out_node = ((st - 1) * nn + src * n + tsrc) * k + msrc
     _add_conservation(b, cols, st, in_node, out_node, h2, f"pflow_{fl.robot}")
 
 
@@ -1084,7 +1108,8 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
             p, q = paths[j], twins[j]
             for s in range(1, h2 + 1):
                 if kind == "pair":
-                    arc_col[(j, s)] = model.arc_index[(("pair", j), s, p[s - 1], p[s], q[s - 1], q[s])]
+                    pair_key = key(("pair", j), p, s)  # (flow, s, a, c[, visited]) -> the twin's move goes in too
+                    arc_col[(j, s)] = model.arc_index[(*pair_key[:4], q[s - 1], q[s], *pair_key[4:])]
                 else:
                     arc_col[(j, s)] = model.arc_index[key(("real", j), p, s)]
                     x[model.arc_index[(("twin", j), s, q[s - 1], q[s])]] = 1
@@ -1166,8 +1191,9 @@ class CompactILP:
         lp_time, lp_bound = 0.0, None
         if self.lp_guided and start is not None and "split" in model.twin_models.values():
             t1 = time.perf_counter()
-            # at most half the time limit: the solver must still have time to start from the incumbent
-            lp_limit = options.time_limit / 2 if options.time_limit is not None else None
+            # This LP is the root LP the solver would solve anyway (and when it is slow, so is the solver):
+            # it may take most of the time limit. If the solver then stops early, the start is the plan.
+            lp_limit = 0.8 * options.time_limit if options.time_limit is not None else None
             model, start, lp_bound, note = _lp_guided(problem, model, start, lp_limit)
             lp_time = time.perf_counter() - t1
             notes.append(note)
@@ -1246,8 +1272,10 @@ def _lp_guided(
     if bound >= upper - 1e-9:
         return model, start, bound, f"LP bound {bound:g} meets the incumbent"
     columns = {j: int(np.sum(milp.columns.robot == j)) for j in per_robot}
+    # Every split robot whose useful pair arcs are few gets them: even with beta = 0 (these duals price
+    # some pair trajectory at 0) the re-solved LP is tighter, since the pair model is exact on security.
     keep = {j: pb.keep for j, pb in per_robot.items()
-            if pb.beta > 1e-6 and pb.keep is not None and pb.n_arcs <= min(PAIR_MAX_ARCS, PAIR_FACTOR * columns[j])}
+            if pb.keep is not None and pb.n_arcs <= min(PAIR_MAX_ARCS, PAIR_FACTOR * columns[j])}
     tighter = formulate(problem, **model.options, pair_keep=keep) if keep else model
     # A column of split robot r can take up r's whole share of the gap (beta_r included), any other the rest.
     slack = upper - lower + 1e-6 * max(1.0, abs(upper))
