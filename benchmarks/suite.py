@@ -1,6 +1,6 @@
 """The benchmark suite: instances x engines x solver backends, several runs each.
 
-    python benchmarks/suite.py                 # everything (about 9 minutes on 2 cores)
+    python benchmarks/suite.py                 # everything (about 14 minutes on 2 cores)
     python benchmarks/suite.py --quick         # one run each, small instances only (about 1 minute)
     python benchmarks/suite.py --only 10x10    # instances whose name contains '10x10'
 
@@ -62,9 +62,9 @@ def cases() -> list[Case]:
     for seed in (0, 1, 2):
         out.append(Case(f"random-10x10-k4-s2-h10-{seed}", lambda s=seed: random_problem(10, 10, 4, 2, 10, s),
                         ("paper-ilp", "ilp", "ilp-cold", "search")))
-    for seed in (0, 1, 2):
+    for seed in range(10):  # ilp-cold (about a minute each) on the first three only
         out.append(Case(f"random-20x20-k6-s2-h20-{seed}", lambda s=seed: random_problem(20, 20, 6, 2, 20, s),
-                        ("ilp", "ilp-cold", "search")))
+                        ("ilp", "ilp-cold", "search") if seed < 3 else ("ilp", "search")))
     out.append(Case("movingai-empty-16-16-k4-s2-h12", lambda: movingai_problem(
         str(HERE / "data/empty-16-16.map"), 4, 2, 12, 0), ("ilp", "search")))
     out.append(Case("movingai-random-32-32-10-k4-s1-h12", lambda: movingai_problem(

@@ -22,8 +22,8 @@ parity (unobservable on odd sub-steps, observable on even ones).
   (``hide: final``), or ``x_final(c) = x'_final(c)`` with the twin starting
   anywhere but the robot's start (``hide: initial``). In the pair model the
   diagonal (or off-diagonal) final pairs simply do not exist.
-* Visit states: the real flows (not the pair flows) run on (cell, covering
-  groups visited so far) nodes, so that a covering row counts each unit of
+* Visit states: the real flows run on (cell, covering groups visited so
+  far) nodes (pair flows on (pair, groups the robot visited)), so that a covering row counts each unit of
   flow once; counting entries let the LP cover a region with a fraction of
   a robot that enters it again and again.
 * The task: top-level clauses that are disjunctions of atoms become covering
@@ -342,8 +342,9 @@ def formulate(
     fraction of a robot may step in and out of a region to cover it, but
     about 2.5 times the columns, and on the benchmark instances slower
     overall (the LP solves dominate), so it is off by default.
-    ``visit_states`` (default 3) runs every real flow that is not a pair flow
-    on (cell, covering groups visited so far) nodes, for up to that many
+    ``visit_states`` (default 3) runs every real flow on (cell, covering
+    groups visited so far) nodes (a pair flow on (pair, groups the robot
+    visited) nodes), for up to that many
     covering groups with visit atoms: a covering row then counts each unit
     of flow once, which closes most of the LP gap of the visit atoms at
     up to ``2**visit_states`` times the columns (fewer: only reachable
@@ -385,7 +386,7 @@ def formulate(
     pair_keep = pair_keep or {}
     reason: str | None = "the task is the constant false" if trivially_false else None
 
-    # Visit states: the real (non-pair) flows run on the product of the time-expanded network with
+    # Visit states: the real flows (pair flows included) run on the product of the time-expanded network with
     # the set of covering groups already visited, so that a covering row counts each unit of flow
     # once (the LP can no longer cover a region with a fraction of a robot that enters it again
     # and again). Each robot's own LP is then a shortest path in the product graph.
