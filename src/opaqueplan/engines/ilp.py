@@ -1171,7 +1171,7 @@ class CompactILP:
 
     name = "ilp"
     warm_start: bool = True
-    lp_guided: bool = True  # with an incumbent, let the LP relaxation move loose split robots to pair models
+    lp_guided: bool = True  # with an incumbent, bound by the LP first, then prune (see _lp_guided)
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         t0 = time.perf_counter()
@@ -1190,7 +1190,9 @@ class CompactILP:
             start, note, proven = _warm_start(problem, model, options)
             notes.append(note)
         lp_time, lp_bound = 0.0, None
-        if self.lp_guided and start is not None and "split" in model.twin_models.values():
+        # The guidance reads HiGHS's LP duals; another backend gets the model as built, so that
+        # --solver NAME always means that NAME solves it.
+        if self.lp_guided and start is not None and backend.name == "highs":
             t1 = time.perf_counter()
             # This LP is the root LP the solver would solve anyway (and when it is slow, so is the solver):
             # it may take most of the time limit. If the solver then stops early, the start is the plan.
