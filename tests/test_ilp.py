@@ -297,3 +297,21 @@ def test_a_solver_stopped_before_the_start_still_returns_the_start(monkeypatch):
     plan = opaqueplan.solve(paper_problem(secret=("r1",)), engine="ilp", time_limit=5)
     assert plan.status == "feasible" and plan.cost == 6 and plan.report.ok
     assert plan.stats.bound == 5.0 and plan.stats.gap == pytest.approx(1 / 6)
+
+
+def test_the_highs_objective_is_the_solutions_cost():
+    """Given a MIP start, HiGHS can report an objective (and bound) off by a constant: the backend corrects both."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from instances import random_problem
+
+    problem = random_problem(8, 8, 4, 2, 8, 6)
+    optimum, _, (tighter, start, _, note) = _guided(problem)
+    assert "columns fixed" in note
+    options = SolverOptions(mip_start=start, params={"highs": ilp_mod.HIGHS_PARAMS})
+    res = get_backend("highs").solve(tighter.milp, options)
+    assert res.status == "optimal"
+    assert res.objective == pytest.approx(tighter.milp.c @ res.x) == pytest.approx(optimum)  # HiGHS says 8 here
+    assert res.bound == pytest.approx(optimum) and res.gap == pytest.approx(0.0)

@@ -1293,7 +1293,7 @@ def _lp_guided(
     r, room = rc[old_cols], share[old_cols]
     col_upper[new_cols[r > room]] = col_lower[new_cols[r > room]]
     col_lower[new_cols[r < -room]] = col_upper[new_cols[r < -room]]
-    fixed = int(np.sum(col_lower != col_upper) - np.sum(m.col_lower != m.col_upper)) * -1
+    fixed = int(np.sum(m.col_lower != m.col_upper) - np.sum(col_lower != col_upper))
     tighter = dataclasses.replace(tighter, milp=dataclasses.replace(m, col_lower=col_lower, col_upper=col_upper))
     x = encode(problem, tighter, *decode(problem, model, start))
     if x is None:  # cannot happen for a feasible start of cost <= upper; stay with the model that has it
