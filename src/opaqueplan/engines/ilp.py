@@ -1175,6 +1175,10 @@ class CompactILP:
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         t0 = time.perf_counter()
+
+        def remaining() -> float:  # of the time limit, for the next step (the whole solve keeps to it)
+            return max(options.time_limit - (time.perf_counter() - t0), 0.1)
+
         model = formulate(problem)
         build_time = time.perf_counter() - t0
         notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
@@ -1196,7 +1200,7 @@ class CompactILP:
             t1 = time.perf_counter()
             # This LP is the root LP the solver would solve anyway (and when it is slow, so is the solver):
             # it may take most of the time limit. If the solver then stops early, the start is the plan.
-            lp_limit = 0.8 * options.time_limit if options.time_limit is not None else None
+            lp_limit = 0.8 * remaining() if options.time_limit is not None else None
             model, start, lp_bound, note = _lp_guided(problem, model, start, lp_limit)
             lp_time = time.perf_counter() - t1
             notes.append(note)
@@ -1215,7 +1219,7 @@ class CompactILP:
             paths, twins = decode(problem, model, start)
             return EngineResult("optimal", problem.horizon, tuple(paths), twins, incumbent, stats)
         highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
-        limit = None if options.time_limit is None else max(options.time_limit - lp_time, 0.1)
+        limit = None if options.time_limit is None else remaining()
         res = backend.solve(
             milp,
             SolverOptions(limit, options.threads, options.mip_gap, options.seed, options.verbose,
