@@ -20,6 +20,17 @@ from opaqueplan.verify import verify
 from opaqueplan.workspace import Workspace
 
 
+def random_problem(*args, **kw) -> Problem:
+    """The benchmarks' seeded random instance (``benchmarks/instances.py``)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from instances import random_problem as make
+
+    return make(*args, **kw)
+
+
 @pytest.fixture
 def forced(monkeypatch):
     """``forced("split")``: make the engine use that twin model, without a warm start."""
@@ -203,12 +214,6 @@ def test_general_formulas_agree_with_search_on_random_maps(problem):
 
 def test_visit_states_tighten_the_relaxation_and_take_the_warm_start():
     import dataclasses
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    from instances import random_problem
-
     problem = random_problem(20, 20, 6, 2, 10, 1)  # h = 10: a small model, the same weakness
 
     def lp_bound(model):
@@ -261,12 +266,6 @@ def _check_guidance(problem: Problem) -> str:
                                   (8, 4, 8, 7, "final"), (8, 3, 8, 5, "initial"), (8, 4, 8, 0, "initial")],
                          ids=str)
 def test_lp_guidance_keeps_the_optimum(args):
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    from instances import random_problem
-
     rows, robots, h, seed, hide = args
     note = _check_guidance(random_problem(rows, rows, robots, 2, h, seed, hide=hide))
     if args[:4] == (8, 4, 8, 6):  # the split LP hides r2 with a twin that exists only in aggregate
@@ -301,12 +300,6 @@ def test_a_solver_stopped_before_the_start_still_returns_the_start(monkeypatch):
 
 def test_the_highs_objective_is_the_solutions_cost():
     """Given a MIP start, HiGHS can report an objective (and bound) off by a constant: the backend corrects both."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    from instances import random_problem
-
     problem = random_problem(8, 8, 4, 2, 8, 6)
     optimum, _, (tighter, start, _, note) = _guided(problem)
     assert "columns fixed" in note

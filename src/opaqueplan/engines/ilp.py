@@ -56,7 +56,7 @@ from ..milp import AUX, FIRE, MILP, WAIT, MILPBuilder
 from ..plan import SolveStats
 from ..problem import Problem
 from ..solvers import SolverOptions, get_backend
-from ..solvers.base import relative_gap
+from ..solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative_gap
 from ..spec import And as AndF
 from ..spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
 from .base import EngineResult, SolveOptions
@@ -228,6 +228,17 @@ class _Flow:
         parts = getattr(self, name)
         return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
+    def add_layer(self, cols: np.ndarray, s: int, src: np.ndarray, dst: np.ndarray, trans: np.ndarray,
+                  **sides: np.ndarray) -> None:
+        """Record the arcs of sub-step ``s`` (``sides``: tsrc/tdst/ttrans of a pair flow, msrc/mdst of states)."""
+        self.cols.append(cols)
+        self.substep.append(np.full(len(cols), s))
+        self.src.append(src)
+        self.dst.append(dst)
+        self.trans.append(trans)
+        for name, values in sides.items():
+            getattr(self, name).append(values)
+
 
 @dataclass(frozen=True, eq=False)
 class ILPModel:
@@ -330,7 +341,7 @@ MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3
 
 def formulate(
     problem: Problem, twin_model: str = "auto", first_entries: bool | int = False, visit_states: int = MAX_TRACKED,
-    pair_keep: dict[int, list[np.ndarray]] | None = None,
+    pair_keep: dict[int, list[np.ndarray]] | None = None, same: ILPModel | None = None,
 ) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
@@ -351,7 +362,8 @@ def formulate(
     states are kept). 0 counts entries into the regions instead. It is
     ignored with ``first_entries``.
     ``pair_keep`` gives secret robots (by index) the pair model restricted to
-    the arcs of a mask per layer (see :func:`pair_arc_bounds`).
+    the arcs of a mask per layer (see :func:`pair_arc_bounds`); ``same``, a
+    model of the same problem, lends its pair sweeps (most of the build time).
     """
     if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
         raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
@@ -378,8 +390,6 @@ def formulate(
 
     b = MILPBuilder()
     flows: list[_Flow] = []
-    twin_cell_parts: list[np.ndarray] = []
-    twin_trans_parts: list[np.ndarray] = []
     twin_models: dict[int, str] = {}
     all_pairs: dict[int, list[sp.csr_matrix]] = {}
     all_pair_arcs: dict[int, int] = {}
@@ -403,8 +413,7 @@ def formulate(
     def add_flow(fl: _Flow, layers: list[np.ndarray], supply: np.ndarray, upper: float, integer_name: str) -> None:
         """Columns and conservation rows of a single (non-pair) flow over the layer masks."""
         if fl.real and tracked:
-            _add_state_flow(b, fl, moves, layers, problem, bits, len(tracked), upper, integer_name,
-                            twin_cell_parts, twin_trans_parts)
+            _add_state_flow(b, fl, moves, layers, problem, bits, len(tracked), upper, integer_name)
             flows.append(fl)
             _conservation(b, fl, supply, h2, n)
             return
@@ -416,13 +425,7 @@ def formulate(
                 twin=fl.twin, substep=s, transition=t, cell=c,
                 names=[f"{integer_name}_{s}_{net.places[x]}_{net.places[y]}" for x, y in zip(a, c)],
             )
-            twin_cell_parts.append(np.full(len(a), -1))
-            twin_trans_parts.append(np.full(len(a), -1))
-            fl.cols.append(cols)
-            fl.substep.append(np.full(len(a), s))
-            fl.src.append(a)
-            fl.dst.append(c)
-            fl.trans.append(t)
+            fl.add_layer(cols, s, a, c, t)
         flows.append(fl)
         _conservation(b, fl, supply, h2, n)
 
@@ -440,12 +443,17 @@ def formulate(
     for j in secret:
         name = problem.robots[j]
         s0 = problem.starts[j]
-        if initial_mode:
-            P0 = sp.csr_matrix((np.ones(n - 1), (np.full(n - 1, s0), np.delete(np.arange(n), s0))), shape=(n, n))
+        if same is not None:
+            pairs, n_pair = same.pairs[j], same.pair_arcs[j]
         else:
-            P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
-        pairs, pair_arcs = _pair_sweep(moves, P0, allowed, final_ok, initial_mode, h2)
+            if initial_mode:
+                P0 = sp.csr_matrix((np.ones(n - 1), (np.full(n - 1, s0), np.delete(np.arange(n), s0))), shape=(n, n))
+            else:
+                P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
+            pairs, pair_arcs = _pair_sweep(moves, P0, allowed, final_ok, initial_mode, h2)
+            n_pair = int(sum(pair_arcs))
         all_pairs[j] = pairs
+        all_pair_arcs[j] = n_pair
         if pairs[0].nnz == 0:
             reason = reason or f"no twin trajectory can hide robot {name} within the horizon"
         robot_layers = [np.asarray(P.sum(axis=1)).ravel() > 0 for P in pairs]
@@ -455,15 +463,13 @@ def formulate(
         )
         # The pair flow is exact per trajectory pair and its LP bound far tighter, so it is worth
         # a few times more columns than the two synchronised flows, up to a size HiGHS handles well.
-        n_pair = sum(pair_arcs)
-        all_pair_arcs[j] = int(n_pair)
         auto_pair = n_pair <= PAIR_FACTOR * split_arcs and n_pair <= PAIR_MAX_ARCS
         use_pair = twin_model == "pair" or (twin_model == "auto" and auto_pair) or j in pair_keep
         twin_models[j] = "pair" if use_pair else "split"
         if use_pair:
             fl = _Flow(("pair", j), j, False, True)
-            _add_pair_flow(b, fl, moves, pairs, problem, name, twin_cell_parts, twin_trans_parts, pair_keep.get(j),
-                           bits if tracked else None, len(tracked))
+            _add_pair_flow(b, fl, moves, pairs, problem, name, pair_keep.get(j), bits if tracked else None,
+                           len(tracked))
             flows.append(fl)
             _pair_conservation(b, fl, pairs, h2, n)
         else:
@@ -475,9 +481,6 @@ def formulate(
             add_flow(twin, twin_layers, None if initial_mode else supply, 1.0, f"x_{name}_twin")  # type: ignore[arg-type]
             _synchronise(b, real, twin, moves, h2, name)
             _separate_finals(b, real, twin, h2, n, initial_mode, name)
-
-    twin_cell = np.concatenate(twin_cell_parts) if twin_cell_parts else np.zeros(0, dtype=np.int64)
-    twin_trans = np.concatenate(twin_trans_parts) if twin_trans_parts else np.zeros(0, dtype=np.int64)
 
     # The task over the real flows.
     occ_cols, occ_step, occ_cell, occ_src, occ_flow, occ_new, caps = [], [], [], [], [], [], []
@@ -581,11 +584,16 @@ def formulate(
                 arc_index[(fl.key, int(s), int(a), int(c))] = int(col)
 
     milp = b.build()
-    pad = milp.n_cols - len(twin_cell)
+    twin_cell = np.full(milp.n_cols, -1)
+    twin_trans = np.full(milp.n_cols, -1)
+    for fl in flows:
+        if fl.tsrc:  # a pair flow: each column also moves the twin
+            twin_cell[fl.cat("cols")] = fl.cat("tdst")
+            twin_trans[fl.cat("cols")] = fl.cat("ttrans")
     return ILPModel(
         milp=milp,
-        twin_cell=np.concatenate([twin_cell, np.full(pad, -1)]),
-        twin_transition=np.concatenate([twin_trans, np.full(pad, -1)]),
+        twin_cell=twin_cell,
+        twin_transition=twin_trans,
         twin_models=twin_models,
         merged=merged,
         arc_index=arc_index,
@@ -661,7 +669,7 @@ def _first_entries(
 
 def _add_state_flow(
     b: MILPBuilder, fl: _Flow, moves: _Moves, layers: list[np.ndarray], problem: Problem, bits: np.ndarray,
-    n_tracked: int, upper: float, name: str, tcells: list, ttrans: list,
+    n_tracked: int, upper: float, name: str,
 ) -> None:
     """Columns of a flow on (cell, visited groups) nodes: an arc into cell c sets the groups of c.
 
@@ -685,15 +693,7 @@ def _add_state_flow(
             twin=fl.twin, substep=s, transition=t, cell=c,
             names=[f"{name}_{s}_{net.places[x]}_{net.places[y]}_v{v}" for x, y, v in zip(a, c, m)],
         )
-        tcells.append(np.full(len(a), -1))
-        ttrans.append(np.full(len(a), -1))
-        fl.cols.append(cols)
-        fl.substep.append(np.full(len(a), s))
-        fl.src.append(a)
-        fl.dst.append(c)
-        fl.trans.append(t)
-        fl.msrc.append(m)
-        fl.mdst.append(md)
+        fl.add_layer(cols, s, a, c, t, msrc=m, mdst=md)
         reach = np.zeros((n, k), dtype=bool)
         reach[c, md] = True
 
@@ -784,7 +784,7 @@ def _pair_layer_arcs(moves: _Moves, before: sp.csr_matrix, after: sp.csr_matrix,
 
 
 def _add_pair_flow(
-    b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str, tcells: list, ttrans: list,
+    b, fl: _Flow, moves: _Moves, pairs, problem: Problem, name: str,
     keep: list[np.ndarray] | None = None, bits: np.ndarray | None = None, n_tracked: int = 0,
 ) -> None:
     """Columns of the pair flow: one per compatible (robot move, twin move) between useful pairs.
@@ -804,34 +804,24 @@ def _add_pair_flow(
         if keep is not None:
             sel = keep[s - 1]
             pa, pb, na, nb, t_r, t_t = pa[sel], pb[sel], na[sel], nb[sel], t_r[sel], t_t[sel]
+        states: dict[str, np.ndarray] = {}
         if bits is not None:  # one arc per reachable state at its source pair
             lo = np.searchsorted(reach, (pa * n + pb) * k)
             count = np.searchsorted(reach, (pa * n + pb) * k + k) - lo
             arc_i = np.repeat(np.arange(len(pa)), count)
             m = reach[_ranges(lo, count)] % k
             pa, pb, na, nb, t_r, t_t = pa[arc_i], pb[arc_i], na[arc_i], nb[arc_i], t_r[arc_i], t_t[arc_i]
-            md = m | bits[na]
-            reach = np.unique((na * n + nb) * k + md)
-            fl.msrc.append(m)
-            fl.mdst.append(md)
+            states = {"msrc": m, "mdst": m | bits[na]}
+            reach = np.unique((na * n + nb) * k + states["mdst"])
         cost = _pad(problem.weights, 0.0)[t_r]
-        states = fl.msrc[-1] if bits is not None else np.zeros(len(pa), dtype=np.int64)
+        visited = states.get("msrc", np.zeros(len(pa), dtype=np.int64))
         cols = b.add_cols(
             len(pa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
             twin=False, substep=s, transition=t_r, cell=na,
             names=[f"p_{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
-                   + (f"_v{m}" if bits is not None else "") for x, y, u, v, m in zip(pa, na, pb, nb, states)],
+                   + (f"_v{m}" if bits is not None else "") for x, y, u, v, m in zip(pa, na, pb, nb, visited)],
         )
-        tcells.append(nb)
-        ttrans.append(t_t)
-        fl.cols.append(cols)
-        fl.substep.append(np.full(len(cols), s))
-        fl.src.append(pa)
-        fl.dst.append(na)
-        fl.trans.append(t_r)
-        fl.tsrc.append(pb)
-        fl.tdst.append(nb)
-        fl.ttrans.append(t_t)
+        fl.add_layer(cols, s, pa, na, t_r, tsrc=pb, tdst=nb, ttrans=t_t, **states)
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -1211,27 +1201,22 @@ class CompactILP:
                               "time": lp_time, "nodes": 0})
         if lp_bound is not None and incumbent is not None and lp_bound >= incumbent - 1e-9:
             # the LP bound meets the incumbent: it is optimal, no branch and bound needed
-            stats = SolveStats(
-                engine=self.name, solver="highs", raw_status="lp bound", build_time=build_time, solve_time=lp_time,
-                gap=0.0, bound=lp_bound, n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
-                nodes=0, notes=tuple(notes),
+            res = SolverResult(OPTIMAL, "lp bound", start, incumbent, lp_bound, 0.0, 0.0, nodes=0)
+        else:
+            highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
+            res = backend.solve(
+                milp,
+                SolverOptions(None if options.time_limit is None else remaining(), options.threads,
+                              options.mip_gap, options.seed, options.verbose, mip_start=start,
+                              progress=options.progress, params={"highs": highs}),
             )
-            paths, twins = decode(problem, model, start)
-            return EngineResult("optimal", problem.horizon, tuple(paths), twins, incumbent, stats)
-        highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
-        limit = None if options.time_limit is None else remaining()
-        res = backend.solve(
-            milp,
-            SolverOptions(limit, options.threads, options.mip_gap, options.seed, options.verbose,
-                          mip_start=start, progress=options.progress, params={"highs": highs}),
-        )
         x, status, objective, bound, gap = res.x, res.status, res.objective, res.bound, res.gap
         if lp_bound is not None and (bound is None or lp_bound > bound):
             bound = lp_bound
-        if x is None and start is not None and status == "time_limit":
+        if x is None and start is not None and status == TIME_LIMIT:
             # stopped before it even took the start: the start is still a checked plan
-            x, status, objective = start, "feasible", incumbent
-        if x is not None and bound is not None and status != "optimal":
+            x, status, objective = start, FEASIBLE, incumbent
+        if x is not None and bound is not None and status != OPTIMAL:
             gap = relative_gap(objective, bound)
         stats = SolveStats(
             engine=self.name, solver=backend.name, raw_status=res.raw_status, build_time=build_time,
@@ -1239,8 +1224,7 @@ class CompactILP:
             n_nonzeros=milp.n_nonzeros, nodes=res.nodes, notes=tuple(notes),
         )
         if x is None:
-            reasons = (model.infeasible_reason,) if res.status == "infeasible" and model.infeasible_reason else ()
-            return EngineResult(status, problem.horizon, None, {}, None, stats, reasons)
+            return EngineResult(status, problem.horizon, None, {}, None, stats)
         paths, twins = decode(problem, model, x)
         return EngineResult(status, problem.horizon, tuple(paths), twins, objective, stats)
 
@@ -1283,7 +1267,7 @@ def _lp_guided(
     # some pair trajectory at 0) the re-solved LP is tighter, since the pair model is exact on security.
     keep = {j: pb.keep for j, pb in per_robot.items()
             if pb.keep is not None and pb.n_arcs <= min(PAIR_MAX_ARCS, PAIR_FACTOR * columns[j])}
-    tighter = formulate(problem, **model.options, pair_keep=keep) if keep else model
+    tighter = formulate(problem, **model.options, pair_keep=keep, same=model) if keep else model
     # A column of split robot r can take up r's whole share of the gap (beta_r included), any other the rest.
     slack = upper - lower + 1e-6 * max(1.0, abs(upper))
     share = np.full(milp.n_cols, slack)
