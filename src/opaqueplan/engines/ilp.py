@@ -60,6 +60,7 @@ from ..solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative
 from ..spec import And as AndF
 from ..spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
 from .base import EngineResult, SolveOptions
+from .search.horizon import scan_horizons
 
 MERGED = -1  # ColumnMap.robot of the merged flow of the non-secret robots
 
@@ -1164,6 +1165,8 @@ class CompactILP:
     lp_guided: bool = True  # with an incumbent, bound by the LP first, then prune (see _lp_guided)
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        if problem.horizon is None:  # horizon: auto
+            return scan_horizons(self, problem, options)
         t0 = time.perf_counter()
 
         def remaining() -> float:  # of the time limit, for the next step (the whole solve keeps to it)

@@ -36,6 +36,7 @@ from ..plan import SolveStats
 from ..problem import Problem
 from ..solvers import SolverOptions, get_backend
 from .base import EngineResult, SolveOptions
+from .search.horizon import scan_horizons
 
 
 def build(problem: Problem) -> MILP:
@@ -216,6 +217,8 @@ class PaperILP:
     name = "paper-ilp"
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        if problem.horizon is None:  # horizon: auto
+            return scan_horizons(self, problem, options)
         t0 = time.perf_counter()
         milp = build(problem)
         build_time = time.perf_counter() - t0

@@ -24,6 +24,12 @@ the first h where one of these holds:
 
 The plan reports the smallest h at which the final cost was first reached.
 
+Every engine answers ``horizon: auto`` here. The search engine runs the scan
+above; another engine (:func:`scan_horizons`) solves at the horizon the
+search engine proves best when the problem suits search, and otherwise
+solves h = 1, 2, ... until a plan exists and its cost stayed the same for
+two more horizons (a heuristic, said in the plan's notes).
+
 Examples
 --------
 >>> from opaqueplan.examples import paper_problem
@@ -35,20 +41,24 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
-from .engines.base import EngineResult, SolveOptions
-from .explain import DEFAULT_MAX_HORIZON
-from .plan import SolveStats
-from .problem import Problem
+from ...plan import Plan, SolveStats
+from ...problem import Problem
+from ..base import Engine, EngineResult, SolveOptions
+from .combine import combine
+from .explain import explain
+from .model import DEFAULT_MAX_HORIZON
+from .programs import RobotDP
+from .size import fits
+from .solver import Solver
 
 
-def relaxed_bound(solver) -> float:
+def relaxed_bound(solver: Solver) -> float:
     """Optimum without secrecy and without horizon: a lower bound for every horizon."""
-    from .engines.search import RobotDP, combine
-
     problem = solver.problem
     starts = list(dict.fromkeys(problem.starts))
     dp = RobotDP(solver.model, list(range(len(starts))), False, starts=starts)
@@ -61,9 +71,6 @@ def relaxed_bound(solver) -> float:
 
 def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
     """Solve ``problem`` (horizon None) with the search engine over all horizons; see the module doc."""
-    from .engines.search import Solver, combine
-    from .explain import explain
-
     t0 = time.perf_counter()
     solver = Solver(problem)
     build = time.perf_counter() - t0
@@ -104,3 +111,50 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         states=solver.n_states(), notes=(f"horizon auto: h = {hb} (scanned 1..{h}; {why})",),
     )
     return EngineResult("optimal", hb, paths, twins, cost, stats)
+
+
+def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> EngineResult:
+    """Least cost over all horizons with an ``engine`` that solves one horizon at a time.
+
+    The horizon is the one the search engine proves best when the problem
+    fits it; otherwise h = 1, 2, ... until a plan exists and the cost stayed
+    the same for two more horizons (a heuristic, said in the plan's notes).
+    A result without a plan other than "infeasible" (a limit) ends the scan.
+    """
+    if fits(problem):
+        probe = search_auto_horizon(problem, options)
+        if probe.paths is None:
+            return probe
+        res = engine.solve(problem.replace(horizon=probe.horizon), options)
+        return _noted(res, f"horizon auto: h = {probe.horizon} chosen by the search engine")
+    limit = problem.max_horizon or DEFAULT_MAX_HORIZON
+    best: tuple[float, EngineResult] | None = None
+    same = 0
+    last: EngineResult | None = None
+    for h in range(1, limit + 1):
+        fixed = problem.replace(horizon=h)
+        res = engine.solve(fixed, options)
+        if res.paths is None:
+            if res.status != "infeasible" or best is not None:
+                return res
+            last = res
+            continue
+        cost = Plan.from_paths(fixed, h, res.paths, res.twins, status=res.status, engine=engine.name).cost
+        if best is None or cost < best[0] - 1e-9:
+            best, same = (cost, res), 0
+        else:
+            same += 1
+            if same >= 2:
+                break
+    if best is None:
+        stats = last.stats if last is not None else SolveStats(engine=engine.name)
+        return EngineResult("infeasible", limit, None, {}, None, stats, last.reasons if last is not None else ())
+    note = f"horizon auto: h = {best[1].horizon}; the scan stopped when the cost stayed the same for two horizons"
+    return _noted(best[1], note)
+
+
+def _noted(res: EngineResult, note: str) -> EngineResult:
+    """``res`` with one more note in its statistics, when it has a plan."""
+    if res.paths is None:
+        return res
+    return dataclasses.replace(res, stats=dataclasses.replace(res.stats, notes=(*res.stats.notes, note)))

@@ -1,0 +1,206 @@
+"""Why there is no plan, in the user's terms.
+
+The checks go from the simplest cause to the subtlest, and every reason
+names regions, robots and horizons, never variables:
+
+1. the task is false whatever the robots do (or only true if a robot enters
+   a forbidden region);
+2. a region the task needs cannot be reached by any robot within h (with the
+   horizon from which the nearest robot can), or is cut off from every robot
+   by the forbidden cells, or is not connected to any start at all;
+3. a secret robot cannot be hidden within h on any path (with the least
+   horizon that hides it, if any);
+4. otherwise only the combination fails: each requirement can be met on its
+   own but not all at once (with the least horizon that works, if any).
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> print(explain(paper_problem(secret=("r1",), horizon=3))[0])
+each region can be reached and each secret robot hidden within horizon 3, but not all at once; horizon 4 works (cost 6)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import EngineError
+from ...problem import Problem
+from ...spec import Atom, Not, conjuncts
+from ...spec import atoms as task_atoms
+from .model import DEFAULT_MAX_HORIZON, Model, compile_problem, truth_vector
+from .size import fits
+from .solver import Solver
+
+
+def arrival(model: Model, start: int, *, prune: bool = True, limit: int = 1 << 30) -> np.ndarray:
+    """Earliest sub-step (1, 2, ...) at which a robot from ``start`` can be in each cell (-1: never).
+
+    Sub-step 2i-1 allows one unobservable move, sub-step 2i one observable
+    move; with ``prune`` the robot avoids the forbidden cells (from sub-step 1 on).
+
+    >>> from opaqueplan.examples import paper_problem
+    >>> from opaqueplan.engines.search.model import compile_problem
+    >>> m = compile_problem(paper_problem())
+    >>> int(arrival(m, 0)[5])  # s1 -> s6 takes two observable moves: sub-steps 2 and 4
+    4
+    """
+    n = model.n
+    moves = model.real_moves if prune else model.moves
+    out = np.full(n, -1, dtype=np.int64)
+    cur = np.zeros(n, dtype=bool)
+    cur[start] = True
+    at1 = np.zeros(n, dtype=bool) if prune and model.forbidden[start] else cur.copy()
+    k = 0
+    stale = 0
+    while k < limit:
+        k += 1
+        ptr, dst = moves["u" if k % 2 else "o"][:2]
+        src = np.flatnonzero(cur)
+        cnt = ptr[src + 1] - ptr[src]
+        nxt = np.zeros(n, dtype=bool)
+        if k == 1:
+            nxt |= at1
+        else:
+            nxt |= cur
+        if len(src):
+            owner = np.repeat(src, cnt)
+            first = np.repeat(ptr[src], cnt)
+            rank = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            nxt[dst[first + rank]] = True
+            del owner
+        new = nxt & (out < 0)
+        out[new] = k
+        stale = stale + 1 if not new.any() and k > 1 else 0
+        cur = nxt
+        if stale >= 2:
+            break
+    return out
+
+
+def _horizon_of(substep: int) -> int:
+    return max(1, (int(substep) + 1) // 2)
+
+
+def _names(names: list[str]) -> str:
+    return ", ".join(names)
+
+
+def explain_infeasible(problem: Problem, h: int) -> tuple[str, ...]:
+    """Reasons for an infeasible result of an engine that gives none (empty if too large to tell)."""
+    return explain(problem, h) if fits(problem) else ()
+
+
+def explain(
+    problem: Problem, h: int | None = None, *, solver: Solver | None = None, max_horizon: int | None = None
+) -> tuple[str, ...]:
+    """Reasons why ``problem`` has no plan at horizon ``h`` (default: its own horizon).
+
+    ``solver`` reuses the search engine's programs when they are at hand.
+    """
+    h = h if h is not None else problem.horizon or 1
+    limit = max_horizon or problem.max_horizon or DEFAULT_MAX_HORIZON
+    try:
+        model = solver.model if solver is not None else compile_problem(problem)
+    except EngineError:
+        return ()
+    # 1. the formula itself
+    if not model.truth.any():
+        if truth_vector(problem.task, task_atoms(problem.task)).any():
+            banned = _forbidden_regions(problem)
+            dead = sorted({a.region for a in task_atoms(problem.task) if a.kind == "visit"
+                           and a.region not in banned and problem.regions[a.region] <= problem.forbidden})
+            where = f"the forbidden region{'s' if len(banned) > 1 else ''} {_names(banned)}"
+            if dead:
+                return (f"the task {problem.task} can only hold if a robot visits {_names(dead)}, "
+                        f"which lies in {where}",)
+            return (f"the task {problem.task} can only hold if a robot enters {where}",)
+        return (f"the task {problem.task} is false whatever the robots do",)
+
+    # 2. atoms out of reach
+    starts = problem.starts
+    real = [arrival(model, s) for s in starts]
+    free = [arrival(model, s, prune=False) for s in starts]
+    atoms = [*model.visit_atoms, *model.final_atoms]
+    need_h: list[int | None] = []
+    for at in atoms:
+        cells = np.array(sorted(problem.regions[at.region]), dtype=np.int64)
+        cells = cells[~model.forbidden[cells]]
+        best = None
+        for arr in real:
+            hit = arr[cells]
+            hit = hit[hit > 0]
+            if len(hit):
+                hh = _horizon_of(hit.min())
+                best = hh if best is None else min(best, hh)
+        need_h.append(best)
+    ok_bits = sum(1 << i for i, nh in enumerate(need_h) if nh is not None and nh <= h)
+    ys = np.arange(len(model.truth))
+    sat = model.truth & ((ys & ~ok_bits) == 0)
+    if not sat.any():
+        # the satisfying assignment that needs the fewest out-of-reach atoms names them
+        cand = np.flatnonzero(model.truth)
+        missing = cand & ~ok_bits
+        pick = int(missing[np.argmin([bin(int(x)).count("1") for x in missing])])
+        reasons = []
+        forbidden_regions = _forbidden_regions(problem)
+        for i, at in enumerate(atoms):
+            if not pick >> i & 1:
+                continue
+            what = f"region {at.region}" if at.kind == "visit" else f"final region {at.region}"
+            verb = "reach" if at.kind == "visit" else "end in"
+            if need_h[i] is not None:
+                reasons.append(f"no robot can {verb} {what} within horizon {h} (the nearest needs horizon {need_h[i]})")
+                continue
+            cells = list(problem.regions[at.region])
+            if any((arr[cells] >= 0).any() for arr in free):
+                why = f" ({_names(forbidden_regions)})" if forbidden_regions else ""
+                reasons.append(f"{what} is cut off from every robot by forbidden cells{why}")
+            else:
+                reasons.append(f"{what} is not connected to any robot's start")
+        return tuple(reasons)
+
+    # 3. secret robots that cannot be hidden
+    if solver is None:
+        solver = Solver(problem)
+    reasons = []
+    for j in problem.secret_index:
+        cost, _ = solver.robot_table(j, h)
+        if (cost < model.inf).any():
+            continue
+        dp, slot = solver.where[j]
+        name = problem.robots[j]
+        what = "final cell" if problem.hide == "final" else "start cell"
+        hh, found = h, None
+        while hh < limit and not dp.stationary:
+            hh += 1
+            c, _ = solver.robot_table(j, hh)
+            if (c < model.inf).any():
+                found = hh
+                break
+        if found is not None:
+            reasons.append(f"secret robot {name} cannot be hidden within horizon {h} on any path "
+                           f"(from horizon {found} it can)")
+        else:
+            tail = "at any horizon" if dp.stationary else f"up to horizon {limit}"
+            reasons.append(f"secret robot {name} cannot be hidden on any path {tail}: every trajectory "
+                           f"with its observations ends in the {what} the intruder expects")
+    if reasons:
+        return tuple(reasons)
+
+    # 4. only the combination fails
+    head = f"each region can be reached and each secret robot hidden within horizon {h}, but not all at once"
+    hh = h
+    while hh < limit:
+        hh += 1
+        cost, _, _ = solver.optimum(hh)
+        if np.isfinite(cost):
+            return (f"{head}; horizon {hh} works (cost {cost:g})",)
+        if solver.stationary:
+            return (f"{head}, at any horizon",)
+    return (f"{head}; no horizon up to {limit} works",)
+
+
+def _forbidden_regions(problem: Problem) -> list[str]:
+    return [c.arg.region for c in conjuncts(problem.task)
+            if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit"]

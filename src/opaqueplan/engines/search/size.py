@@ -1,0 +1,53 @@
+"""Whether the search engine suits a problem: a rough count of the states it would touch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...problem import Problem
+from ...spec import atoms
+
+#: Most atoms for which ``engine: auto`` picks search.
+AUTO_MAX_ATOMS = 12
+#: ``engine: auto`` uses search up to this many estimated states.
+AUTO_STATE_LIMIT = 30_000_000
+
+
+def estimate_states(problem: Problem) -> int:
+    """A rough upper estimate of the states the search engine would touch.
+
+    A secret robot and its twin must be in cells entered with the same label
+    after every observable move, so its pairs are about the sum over labels
+    of (cells entered with that label) squared, plus the pairs in which one
+    of the two is in an unobservable cell. Each pair carries up to 2**a visit
+    masks.
+
+    >>> from opaqueplan.examples import paper_problem
+    >>> estimate_states(paper_problem(secret=("r1",)))
+    968
+    """
+    net = problem.net
+    n = net.n_places
+    # visit atoms over forbidden cells never hold and take no mask bit
+    banned = problem.forbidden
+    a = len({x for x in atoms(problem.task) if x.kind == "visit" and not problem.regions[x.region] <= banned})
+    M = 1 << min(a, 40)
+    into = np.full(n, -1, dtype=np.int64)
+    into[net.dst] = net.label_id
+    consistent = bool(np.all(net.label_id == into[net.dst]))
+    if consistent:
+        labels = into[into >= 0]
+        pairs = int((np.bincount(labels) ** 2).sum()) if len(labels) else 0
+        pairs += 2 * int((into < 0).sum()) * n + n
+        pairs = min(pairs, n * n)
+    else:
+        pairs = n * n
+    plain = len({s for j, s in enumerate(problem.starts) if j not in problem.secret_index})
+    return M * (plain * n + len(problem.secret) * pairs)
+
+
+def fits(problem: Problem) -> bool:
+    """True when the search engine suits ``problem`` (few atoms, a state space that fits in memory)."""
+    if len(atoms(problem.task)) > AUTO_MAX_ATOMS:
+        return False
+    return estimate_states(problem) <= AUTO_STATE_LIMIT

@@ -1,0 +1,95 @@
+"""The team's programs: secret robots share one program, the others another; any horizon on demand.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> cost, entries, tabs = Solver(paper_problem(secret=("r1",))).optimum(4)
+>>> cost
+6.0
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...problem import Problem
+from .combine import combine
+from .model import compile_problem
+from .programs import DENSE_PAIR_LIMIT, RobotDP
+
+
+class Solver:
+    """The programs of a problem, advanced on demand (any horizon, in increasing order).
+
+    One program holds all secret robots (a slot each), another the other
+    robots (a slot per distinct start: identical robots on the same cell
+    share it), so each sub-step costs a handful of numpy calls for the team.
+    """
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self.model = compile_problem(problem)
+        secret = list(problem.secret_index)
+        plain = [j for j in range(problem.n_robots) if j not in secret]
+        self.programs: list[RobotDP] = []
+        self.where: list[tuple[RobotDP, int]] = [None] * problem.n_robots  # type: ignore[list-item]
+        # as many secret robots per program as keep its pair index dense
+        per = max(1, DENSE_PAIR_LIMIT // max(1, self.model.n ** 2))
+        for g in range(0, len(secret), per):
+            group = secret[g:g + per]
+            dp = RobotDP(self.model, group, True)
+            self.programs.append(dp)
+            for slot, j in enumerate(group):
+                self.where[j] = (dp, slot)
+        if plain:
+            firsts: dict[int, int] = {}
+            for j in plain:
+                firsts.setdefault(problem.starts[j], j)
+            dp = RobotDP(self.model, list(firsts.values()), False)
+            self.programs.append(dp)
+            order = list(firsts)
+            for j in plain:
+                self.where[j] = (dp, order.index(problem.starts[j]))
+
+    def advance(self, h: int) -> None:
+        for d in self.programs:
+            d.advance(2 * h)
+
+    @property
+    def stationary(self) -> bool:
+        return all(d.stationary for d in self.programs)
+
+    def robot_table(self, j: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+        """Robot j's (cost, end state) per entry at horizon h."""
+        dp, slot = self.where[j]
+        dp.advance(2 * h)
+        return dp.table(slot, 2 * h)
+
+    def tables(self, h: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        self.advance(h)
+        return [self.robot_table(j, h) for j in range(self.problem.n_robots)]
+
+    def future_bounds(self) -> list[np.ndarray]:
+        """Per robot, a lower bound on its table at every horizon after the current one."""
+        return [dp.future_bound(slot) for dp, slot in self.where]
+
+    def optimum(self, h: int) -> tuple[float, list[int], list[tuple[np.ndarray, np.ndarray]]]:
+        tabs = self.tables(h)
+        cost, entries = combine([t[0] for t in tabs], self.model.truth, self.model.inf)
+        return cost, entries, tabs
+
+    def plan(
+        self, h: int, entries: list[int], tabs: list[tuple[np.ndarray, np.ndarray]]
+    ) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
+        """Paths (and twins of secret robots) of the chosen table entries at horizon h."""
+        found: dict[int, tuple[list[int], list[int] | None]] = {}
+        for dp in self.programs:  # one backward pass per program for all its robots
+            mine = [j for j in range(len(entries)) if self.where[j][0] is dp]
+            for j, pt in zip(mine, dp.paths(2 * h, [int(tabs[j][1][entries[j]]) for j in mine])):
+                found[j] = pt
+        paths = tuple(tuple(found[j][0]) for j in range(len(entries)))
+        twins = {j: tuple(found[j][1]) for j in range(len(entries)) if found[j][1] is not None}
+        return paths, twins
+
+    def n_states(self) -> int:
+        return sum(d.states_seen for d in self.programs)
