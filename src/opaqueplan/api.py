@@ -11,7 +11,7 @@ Examples
 from __future__ import annotations
 
 from .engines import SolveOptions, get_engine
-from .errors import InfeasibleError, LimitError, VerificationError
+from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
 from .verify import VerificationReport, verify
@@ -54,6 +54,26 @@ def solve(
     if horizon is not None:
         problem = problem.replace(horizon=horizon)
     eng = get_engine(pick_engine(problem, engine))
+    check_support(problem, eng)
+    return _run(problem, eng, options)
+
+
+def check_support(problem: Problem, eng) -> None:
+    """Refuse what an engine cannot honour, rather than let it return a plan the verifier rejects.
+
+    An engine lists what it handles beyond the paper's model in ``supports``:
+    ``"collisions"`` (vertex, swap and follow conflicts) and ``"robot_atoms"``.
+    """
+    supports = getattr(eng, "supports", frozenset())
+    if problem.collisions and "collisions" not in supports:
+        raise EngineError(
+            f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore (or another engine) for this scenario"
+        )
+    if problem.robot_atoms and "robot_atoms" not in supports:
+        raise EngineError(f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported")
+
+
+def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
     res = eng.solve(problem, options)
     if res.paths is None:
         if res.status == "infeasible":

@@ -59,14 +59,29 @@ def read_movingai_scen(
     ``size`` ``(width, height)`` is the map's; a scenario written for a map
     of another size is refused rather than silently misplaced.
     """
+    return [start for start, _ in read_movingai_agents(path, count, key, size)]
+
+
+def read_movingai_agents(
+    path: str | Path,
+    count: int,
+    key: str = "robots.from_scen",
+    size: tuple[int, int] | None = None,
+) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``(start, goal)`` cells ``(x, y)`` of the first ``count`` agents of a ``.scen`` file.
+
+    An agent whose start repeats an earlier agent's is skipped.
+    """
     path = Path(path)
-    starts: list[tuple[int, int]] = []
+    agents: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    starts: set[tuple[int, int]] = set()
     for line in _read_text(path, key).splitlines():
         parts = line.split("\t") if "\t" in line else line.split()
         if len(parts) < 8 or parts[0] == "version":
             continue
         try:
             xy = (int(parts[4]), int(parts[5]))
+            goal = (int(parts[6]), int(parts[7]))
             dims = (int(parts[2]), int(parts[3]))
         except ValueError:
             raise ScenarioError(f"{key}: {str(path)!r} has a bad line: {line.strip()!r}") from None
@@ -76,7 +91,8 @@ def read_movingai_scen(
                 f"the workspace is {size[0]}x{size[1]}"
             )
         if xy not in starts:
-            starts.append(xy)
-        if len(starts) == count:
-            return starts
-    raise ScenarioError(f"{key}: {str(path)!r} has only {len(starts)} distinct start cells, {count} asked")
+            starts.add(xy)
+            agents.append((xy, goal))
+        if len(agents) == count:
+            return agents
+    raise ScenarioError(f"{key}: {str(path)!r} has only {len(agents)} distinct start cells, {count} asked")

@@ -65,6 +65,8 @@ class RobotPlan:
     twin: TwinPlan | None = None
     intruder_estimate: tuple[str, ...] | None = None
     untimed_estimate: tuple[str, ...] | None = None
+    xy: tuple[tuple[int, int], ...] | None = None  # grid [x, y] of each marking
+    map_xy: tuple[tuple[float, float], ...] | None = None  # metres in the map frame (ROS maps)
 
     @property
     def start(self) -> str:
@@ -73,6 +75,20 @@ class RobotPlan:
     @property
     def final(self) -> str:
         return self.path[-1]
+
+
+def path_points(
+    problem: Problem, path: Sequence[int]
+) -> tuple[tuple[tuple[int, int], ...] | None, tuple[tuple[float, float], ...] | None]:
+    """Grid ``[x, y]`` of each cell of ``path`` and, on a ROS map, its centre in metres in the map frame."""
+    ws = problem.workspace
+    if ws.coords is None:
+        return None, None
+    xy = tuple(ws.coords[c] for c in path)
+    geometry = ws.metadata.get("geometry")
+    if geometry is None or not hasattr(geometry, "cell_center"):
+        return xy, None
+    return xy, tuple(tuple(round(v, 6) for v in geometry.cell_center(*p)) for p in xy)  # type: ignore[misc]
 
 
 @dataclass(frozen=True)
@@ -126,6 +142,7 @@ class Plan:
                     firings=tuple(net.transitions[t] for t in fired),
                     secret=name in problem.secret,
                     twin=twin,
+                    **_points(problem, path),
                 )
             )
         return cls(status, cost, horizon, engine, tuple(robots), problem.hide, stats)
@@ -156,6 +173,10 @@ class Plan:
         }
         for r in self.robots:
             d: dict[str, Any] = {"start": r.start, "path": list(r.path), "firings": list(r.firings), "final": r.final}
+            if r.xy is not None:
+                d["xy"] = [list(p) for p in r.xy]
+            if r.map_xy is not None:
+                d["map_xy"] = [list(p) for p in r.map_xy]  # metres, frame "map"
             if r.secret:
                 d["secret"] = True
                 if r.twin is not None:
@@ -214,6 +235,7 @@ class Plan:
                     firings=tuple(net.transitions[t] for t in _fired(net, path, strict=False)),
                     secret=name in problem.secret,
                     twin=twin,
+                    **_points(problem, path),
                 )
             )
         missing = [r for r in problem.robots if r not in data["robots"]]
@@ -261,6 +283,11 @@ class Plan:
             tag = " (secret)" if r.secret else ""
             lines.append(f"{r.name}{tag}: {r.start} -> {r.final}, firings: {' '.join(r.firings) or '(none)'}")
             lines.append(f"  path: {' '.join(_compress(r.path))}")
+            if r.map_xy is not None:
+                pts = _compress([f"({x:g}, {y:g})" for x, y in r.map_xy])
+                lines.append(f"  in the map frame (m): {' '.join(pts)}")
+            elif r.xy is not None:
+                lines.append(f"  at [x, y]: {' '.join(_compress([f'[{x}, {y}]' for x, y in r.xy]))}")
             if r.twin is not None:
                 what = "final" if self.hide == "final" else "start"
                 cell = r.twin.final if self.hide == "final" else r.twin.start
@@ -271,6 +298,11 @@ class Plan:
             if r.untimed_estimate is not None and r.untimed_estimate != r.intruder_estimate:
                 lines.append(f"  (from the label word alone, untimed: {{{', '.join(r.untimed_estimate)}}})")
         return "\n".join(lines)
+
+
+def _points(problem: Problem, path: Sequence[int]) -> dict[str, Any]:
+    xy, map_xy = path_points(problem, path)
+    return {"xy": xy, "map_xy": map_xy}
 
 
 def _json_value(v: Any) -> Any:

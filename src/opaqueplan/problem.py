@@ -27,6 +27,41 @@ from .spec import Atom, Formula, Fragment, Not, atoms, conjuncts, paper_fragment
 from .workspace import Workspace
 
 HIDE_MODES = ("final", "initial")
+#: The kinds of conflict between two robots (see docs/semantics.md).
+CONFLICTS = ("vertex", "swap", "follow")
+#: ``collisions: avoid`` is vertex and swap conflicts, as in MAPF.
+AVOID = frozenset({"vertex", "swap"})
+#: What a scenario that says nothing about collisions gets.
+DEFAULT_COLLISIONS = "ignore"
+
+
+def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:
+    """The conflicts to avoid: ``avoid``, ``ignore``, a mapping ``{vertex: true, ...}`` or a set of kinds.
+
+    >>> sorted(read_collisions("avoid")), sorted(read_collisions({"follow": True}))
+    (['swap', 'vertex'], ['follow', 'swap', 'vertex'])
+    >>> read_collisions("ignore")
+    frozenset()
+    """
+    if value == "avoid":
+        return AVOID
+    if value == "ignore":
+        return frozenset()
+    if isinstance(value, Mapping):
+        out = set(AVOID)
+        for kind, on in value.items():
+            if kind not in CONFLICTS:
+                raise ScenarioError(f"{key}.{kind}: unknown kind of conflict (use {', '.join(CONFLICTS)})")
+            if not isinstance(on, bool):
+                raise ScenarioError(f"{key}.{kind}: must be true or false, got {on!r}")
+            (out.add if on else out.discard)(kind)
+        return frozenset(out)
+    if isinstance(value, (set, frozenset, tuple, list)) and all(isinstance(v, str) for v in value):
+        bad = [v for v in value if v not in CONFLICTS]
+        if bad:
+            raise ScenarioError(f"{key}: unknown kind of conflict {bad[0]!r} (use {', '.join(CONFLICTS)})")
+        return frozenset(value)
+    raise ScenarioError(f"{key}: use avoid, ignore or {{vertex: true, swap: true, follow: false}}, got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +85,7 @@ class Problem:
     horizon: int | None = None
     weights: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     max_horizon: int | None = None
+    collisions: frozenset[str] = frozenset()
 
     @classmethod
     def create(
@@ -66,6 +102,7 @@ class Problem:
         weights: Mapping[str, float] | None = None,
         name: str = "scenario",
         max_horizon: int | None = None,
+        collisions: object = DEFAULT_COLLISIONS,
     ) -> Problem:
         """Validate Python values into a Problem; errors name the scenario key."""
         observation = observation or ObservationModel("column")
@@ -80,10 +117,15 @@ class Problem:
         for rn, cells in regs.items():
             if not cells:
                 raise ScenarioError(f"regions.{rn}: the region has no cells")
-        formula = parse(task, regions=regs) if isinstance(task, str) else task
+        formula = parse(task, regions=regs, robots=names) if isinstance(task, str) else task
         for a in atoms(formula):
             if a.region not in regs:
                 raise ScenarioError(f"task: unknown region {a.region!r}")
+            if a.robot is not None and a.robot not in names:
+                raise ScenarioError(f"task: unknown robot {a.robot!r} in {a} (robots: {', '.join(names)})")
+        kinds = read_collisions(collisions)
+        if "vertex" in kinds:
+            _one_robot_per_cell(workspace, names, starts, formula, regs)
         for s in secret:
             if s not in names:
                 raise ScenarioError(f"security.secret: no robot named {s!r} (robots: {', '.join(names)})")
@@ -117,6 +159,7 @@ class Problem:
             horizon=horizon,
             weights=w,
             max_horizon=max_horizon,
+            collisions=kinds,
         )
 
     def replace(self, **changes) -> Problem:
@@ -137,6 +180,11 @@ class Problem:
         return paper_fragment(self.task)
 
     @cached_property
+    def robot_atoms(self) -> tuple[Atom, ...]:
+        """The task's robot-specific atoms (``final(R, r1)``, ``visit(R, r1)``)."""
+        return tuple(a for a in atoms(self.task) if a.robot is not None)
+
+    @cached_property
     def forbidden(self) -> frozenset[int]:
         """Cells no real robot may enter: regions under a top-level ``!visit(R)``."""
         names = [
@@ -145,3 +193,31 @@ class Problem:
             if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit"
         ]
         return frozenset().union(*(self.regions[n] for n in names))
+
+
+def _one_robot_per_cell(
+    workspace: Workspace,
+    names: tuple[str, ...],
+    starts: tuple[int, ...],
+    task: Formula,
+    regions: Mapping[str, frozenset[int]],
+) -> None:
+    """Under vertex conflicts no two robots share a start, nor two required one-cell goals."""
+    seen: dict[int, str] = {}
+    for r, s in zip(names, starts):
+        if s in seen:
+            raise ScenarioError(
+                f"robots.{r}: starts in {workspace.cells[s]}, like {seen[s]}; "
+                "two robots cannot share a cell under collisions: avoid"
+            )
+        seen[s] = r
+    goals: dict[int, str] = {}
+    for c in conjuncts(task):
+        if isinstance(c, Atom) and c.kind == "final" and c.robot is not None and len(regions[c.region]) == 1:
+            (cell,) = regions[c.region]
+            other = goals.setdefault(cell, c.robot)
+            if other != c.robot:
+                raise ScenarioError(
+                    f"task: {c.robot} and {other} must both end in {workspace.cells[cell]}; "
+                    "two robots cannot share a cell under collisions: avoid"
+                )

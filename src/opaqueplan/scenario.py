@@ -28,7 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, f
 
 from .errors import ScenarioError
 from .observation import KINDS, ObservationModel
-from .problem import Problem
+from .problem import DEFAULT_COLLISIONS, Problem
 from .workspace import Workspace
 
 CellRef = str | list[int]
@@ -83,6 +83,7 @@ class ScenRobots(_Strict):
     from_scen: str
     count: Annotated[StrictInt, Field(ge=1)]
     prefix: str = "r"
+    goals: bool = False
 
 
 class SecuritySpec(_Strict):
@@ -101,6 +102,7 @@ class ScenarioSpec(_Strict):
     horizon: StrictInt | Literal["auto"] = "auto"
     max_horizon: Annotated[StrictInt, Field(ge=1)] | None = None
     weights: dict[str, float] | None = None
+    collisions: Literal["avoid", "ignore"] | dict[str, bool] = DEFAULT_COLLISIONS
 
     @field_validator("robots", mode="before")
     @classmethod
@@ -262,17 +264,26 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
     return ObservationModel(kind, unobs, zones, per_cell, per_transition)
 
 
-def _robots(spec: dict[str, CellRef | AreaSpec] | ScenRobots, base: Path, ws: Workspace) -> dict[str, object]:
+def _robots(
+    spec: dict[str, CellRef | AreaSpec] | ScenRobots, base: Path, ws: Workspace
+) -> tuple[dict[str, object], dict[str, list[object]]]:
+    """Robot starts, and the goal regions ``goal_<robot>`` of a ``.scen`` file read with ``goals: true``."""
     if isinstance(spec, ScenRobots):
-        from .maps import read_movingai_scen
+        from .maps import read_movingai_agents
 
         size = (ws.cols, ws.rows) if ws.rows is not None and ws.cols is not None else None
-        starts = read_movingai_scen(base / spec.from_scen, spec.count, size=size)
-        return {f"{spec.prefix}{i + 1}": list(xy) for i, xy in enumerate(starts)}
+        agents = read_movingai_agents(base / spec.from_scen, spec.count, size=size)
+        names = [f"{spec.prefix}{i + 1}" for i in range(len(agents))]
+        goals: dict[str, list[object]] = {}
+        if spec.goals:
+            for r, (_, goal) in zip(names, agents):
+                ws.resolve(list(goal), key=f"robots.from_scen: the goal of {r}")
+                goals[f"goal_{r}"] = [list(goal)]
+        return {r: list(start) for r, (start, _) in zip(names, agents)}, goals
     for r, c in spec.items():
         if isinstance(c, AreaSpec) and (c.rect is not None or c.box is not None):
             raise ScenarioError(f"robots.{r}: a start is one cell: 's5', [x, y] or {{point: [x, y]}} in metres")
-    return dict(spec)
+    return dict(spec), {}
 
 
 def _area_cells(ws: Workspace, item: object, key: str) -> list[object]:
@@ -301,12 +312,19 @@ def build(spec: ScenarioSpec, base: Path) -> Problem:
     """Turn a validated :class:`ScenarioSpec` into a :class:`Problem`."""
     ws = _workspace(spec.workspace, base)
     obs = _observation(spec.observation, ws)
+    robots, goals = _robots(spec.robots, base, ws)
+    clash = sorted(set(goals) & set(spec.regions))
+    if clash:
+        raise ScenarioError(f"regions.{clash[0]}: the name is taken by a goal from robots.from_scen")
     return Problem.create(
         ws,
-        robots={r: _area_cells(ws, c, f"robots.{r}")[0] for r, c in _robots(spec.robots, base, ws).items()},
+        robots={r: _area_cells(ws, c, f"robots.{r}")[0] for r, c in robots.items()},
         regions={
-            rn: [c for i, item in enumerate(items) for c in _area_cells(ws, item, f"regions.{rn}[{i}]")]
-            for rn, items in spec.regions.items()
+            **{
+                rn: [c for i, item in enumerate(items) for c in _area_cells(ws, item, f"regions.{rn}[{i}]")]
+                for rn, items in spec.regions.items()
+            },
+            **goals,
         },
         task=spec.task,
         observation=obs,
@@ -316,4 +334,5 @@ def build(spec: ScenarioSpec, base: Path) -> Problem:
         weights=spec.weights,
         name=spec.name,
         max_horizon=spec.max_horizon,
+        collisions=spec.collisions,
     )

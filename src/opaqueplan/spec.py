@@ -8,7 +8,14 @@ Grammar (loosest binding first)::
     and     := not ( '&' not )*              also '∧'
     not     := '!' not | atom                also '¬'
     atom    := 'visit(' R ')' | 'final(' R ')' | 'true' | 'false' | '(' formula ')'
+             | 'visit(' R ',' robot ')' | 'final(' R ',' robot ')'
+             | 'goals'
              | Πk | Pik | PIk  (visit)       | πk | pik  (final)
+
+``visit(R)`` and ``final(R)`` hold when *some* robot makes them hold;
+``visit(R, r1)`` and ``final(R, r1)`` only when robot ``r1`` does. The word
+``goals`` stands for ``final(goal_r, r)`` over every robot ``r`` that has a
+region ``goal_r`` (the goals of a MovingAI ``.scen`` file).
 
 In the paper's notation, ``Π1`` is "region 1 is visited along the
 trajectories" and ``π1`` is "region 1 is occupied at the end"; ``Πk`` refers
@@ -23,6 +30,9 @@ Examples
 Fragment(visit_groups=(('P1', 'P3'), ('P2',)), avoid=('P5',), final_groups=(('P4',), ('P6',)))
 >>> evaluate(f, visited={"P1", "P2"}, final={"P4", "P6"})
 True
+>>> g = parse("final(P4, r1) & visit(P1)", regions=["P1", "P4"], robots=["r1", "r2"])
+>>> evaluate(g, visited={"P1"}, final={"P4", ("P4", "r2")})
+False
 """
 
 from __future__ import annotations
@@ -45,13 +55,24 @@ class Const:
 
 @dataclass(frozen=True)
 class Atom:
-    """``visit(region)`` (kind ``'visit'``) or ``final(region)`` (kind ``'final'``)."""
+    """``visit(region)`` (kind ``'visit'``) or ``final(region)`` (kind ``'final'``).
+
+    With ``robot`` set, only that robot makes the atom hold (``final(dock, r1)``).
+    """
 
     kind: str
     region: str
+    robot: str | None = None
 
     def __str__(self) -> str:
-        return f"{self.kind}({self.region})"
+        who = f", {self.robot}" if self.robot is not None else ""
+        return f"{self.kind}({self.region}{who})"
+
+    @property
+    def key(self) -> str | tuple[str, str]:
+        """What must be in the visited or final set for the atom to hold: the region,
+        or ``(region, robot)`` for a robot-specific atom."""
+        return self.region if self.robot is None else (self.region, self.robot)
 
 
 @dataclass(frozen=True)
@@ -98,7 +119,7 @@ def _wrap(f: Formula, parent: type) -> str:
 
 # -- parsing -------------------------------------------------------------------
 _TOKEN = re.compile(
-    r"\s*(?:(?P<op>->|→|[!¬&∧|∨()])|(?P<word>[^\W\d]\w*)|(?P<bad>\S))",
+    r"\s*(?:(?P<op>->|→|[!¬&∧|∨(),])|(?P<word>[^\W\d]\w*)|(?P<bad>\S))",
     re.UNICODE,
 )
 _PAPER = re.compile(r"^(Π|PI|Pi|π|pi)(\w+)$")
@@ -132,11 +153,12 @@ def _tokenize(text: str) -> list[_Tok]:
 
 
 class _Parser:
-    def __init__(self, text: str, regions: Collection[str] | None) -> None:
+    def __init__(self, text: str, regions: Collection[str] | None, robots: Collection[str] | None) -> None:
         self.text = text
         self.toks = _tokenize(text)
         self.i = 0
         self.regions = regions
+        self.robots = robots
 
     def peek(self) -> _Tok:
         return self.toks[self.i]
@@ -206,8 +228,18 @@ class _Parser:
             if name.kind != "word":
                 raise self.error("expected a region name")
             self.i += 1
+            robot = None
+            if self.peek().kind == "op" and self.peek().text == ",":
+                self.i += 1
+                who = self.peek()
+                if who.kind != "word":
+                    raise self.error("expected a robot name")
+                self.i += 1
+                robot = self._robot(who.text, who)
             self.expect(")")
-            return Atom(word, self._region(name.text, name))
+            return Atom(word, self._region(name.text, name), robot)
+        if word == "goals":
+            return self._goals(tok)
         m = _PAPER.match(word)
         if m:
             kind = "final" if m.group(1) in ("π", "pi") else "visit"
@@ -219,6 +251,24 @@ class _Parser:
             known = ", ".join(sorted(self.regions)) or "none"
             raise SpecError(f"task: unknown region {name!r} at position {tok.pos + 1} (regions: {known})")
         return name
+
+    def _robot(self, name: str, tok: _Tok) -> str:
+        if self.robots is not None and name not in self.robots:
+            known = ", ".join(self.robots) or "none"
+            raise SpecError(f"task: unknown robot {name!r} at position {tok.pos + 1} (robots: {known})")
+        return name
+
+    def _goals(self, tok: _Tok) -> Formula:
+        if self.robots is None or self.regions is None:
+            raise SpecError(f"task: 'goals' at position {tok.pos + 1} needs the scenario's robots and regions")
+        have = [r for r in self.robots if f"goal_{r}" in self.regions]
+        if not have:
+            raise SpecError(
+                f"task: 'goals' at position {tok.pos + 1} needs goal regions "
+                "(robots: {from_scen: FILE, count: K, goals: true}, or regions named goal_<robot>)"
+            )
+        parts = tuple(Atom("final", f"goal_{r}", r) for r in have)
+        return parts[0] if len(parts) == 1 else And(parts)
 
     def _paper_region(self, suffix: str, tok: _Tok) -> str:
         candidates = [f"Π{suffix}", f"Pi{suffix}", f"PI{suffix}", f"P{suffix}", f"π{suffix}", f"pi{suffix}"]
@@ -234,11 +284,11 @@ class _Parser:
         )
 
 
-def parse(text: str, regions: Collection[str] | None = None) -> Formula:
-    """Parse a task formula; with ``regions`` given, unknown region names are errors."""
+def parse(text: str, regions: Collection[str] | None = None, robots: Collection[str] | None = None) -> Formula:
+    """Parse a task formula; with ``regions`` (``robots``) given, unknown region (robot) names are errors."""
     if not isinstance(text, str):
         raise SpecError(f"task: {text!r} is not a formula string")
-    return _Parser(text, regions).parse()
+    return _Parser(text, regions, robots).parse()
 
 
 # -- semantics -----------------------------------------------------------------
@@ -269,17 +319,20 @@ def conjuncts(f: Formula) -> tuple[Formula, ...]:
     return (f,)
 
 
-def evaluate(f: Formula, visited: Iterable[str], final: Iterable[str]) -> bool:
-    """Truth of ``f`` given the regions visited along the trajectories and those occupied at the end."""
+def evaluate(f: Formula, visited: Iterable[object], final: Iterable[object]) -> bool:
+    """Truth of ``f`` given the regions visited along the trajectories and those occupied at the end.
+
+    A robot-specific atom looks for ``(region, robot)`` in the sets, a team-level one for ``region``.
+    """
     vis, fin = frozenset(visited), frozenset(final)
     return _eval(f, vis, fin)
 
 
-def _eval(f: Formula, vis: frozenset[str], fin: frozenset[str]) -> bool:
+def _eval(f: Formula, vis: frozenset[object], fin: frozenset[object]) -> bool:
     if isinstance(f, Const):
         return f.value
     if isinstance(f, Atom):
-        return f.region in (vis if f.kind == "visit" else fin)
+        return f.key in (vis if f.kind == "visit" else fin)
     if isinstance(f, Not):
         return not _eval(f.arg, vis, fin)
     if isinstance(f, And):
@@ -297,8 +350,8 @@ def truth_table(f: Formula, order: tuple[Atom, ...]) -> list[bool]:
         table.append(
             _eval(
                 f,
-                frozenset(a.region for a in held if a.kind == "visit"),
-                frozenset(a.region for a in held if a.kind == "final"),
+                frozenset(a.key for a in held if a.kind == "visit"),
+                frozenset(a.key for a in held if a.kind == "final"),
             )
         )
     return table
@@ -315,6 +368,8 @@ class Fragment:
 
 def paper_fragment(f: Formula) -> Fragment | None:
     """The groups of ``f`` if it is in the paper's fragment Y ∧ A ∧ U, else None."""
+    if any(a.robot is not None for a in atoms(f)):
+        return None  # the paper's atoms are team-level
     clauses = f.args if isinstance(f, And) else (f,)
     visit: list[tuple[str, ...]] = []
     avoid: list[str] = []

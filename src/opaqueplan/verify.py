@@ -3,7 +3,9 @@
 It shares no code with any engine. For each robot it checks the timing rules
 (at most one transition per sub-step, unobservable ones only on odd
 sub-steps, observable ones only on even ones, each enabled where fired),
-evaluates the task on the replayed markings, and for each secret robot
+checks that no two robots conflict under the scenario's ``collisions``
+(naming the first conflict, see :mod:`opaqueplan.conflicts`; twins are
+exempt), evaluates the task on the replayed markings, and for each secret robot
 computes the intruder's estimate: the cells it may be in at the end given
 its observations and known start (``hide: final``), or the start cells
 consistent with the observations and its known final cell (``hide:
@@ -27,6 +29,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from .conflicts import first_conflict
 from .observation import natural_key
 from .petrinet import LabeledPetriNet
 from .plan import Plan
@@ -46,9 +49,11 @@ class VerificationReport:
     final_regions: tuple[str, ...]
     estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
     untimed_estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    conflict: Any = None  # the first Conflict between two robots, if any
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "conflict": None if self.conflict is None else self.conflict.to_dict(),
             "ok": self.ok,
             "errors": list(self.errors),
             "cost": self.cost,
@@ -171,9 +176,19 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
     if abs(cost - plan.cost) > 1e-6:
         errors.append(f"the plan claims cost {plan.cost:g}, its firings cost {cost:g}")
 
+    conflict = None
+    if problem.collisions and not missing and all(len(p) == 2 * h + 1 for p in paths.values()):
+        conflict = first_conflict({r: paths[r] for r in problem.robots}, problem.collisions, net.places)
+        if conflict is not None:
+            errors.append(f"collision: {conflict}")
+
     visited = {rn for rn, cells in problem.regions.items() if any(c in cells for p in paths.values() for c in p[1:])}
     final = {rn for rn, cells in problem.regions.items() if any(p and p[-1] in cells for p in paths.values())}
-    satisfied = evaluate(problem.task, visited, final)
+    # robot-specific atoms look for (region, robot)
+    mine = {(a.region, a.robot) for a in problem.robot_atoms}
+    by_visit = {(rn, r) for rn, r in mine if r in paths and any(c in problem.regions[rn] for c in paths[r][1:])}
+    by_final = {(rn, r) for rn, r in mine if paths.get(r) and paths[r][-1] in problem.regions[rn]}
+    satisfied = evaluate(problem.task, visited | by_visit, final | by_final)
     if not satisfied:
         errors.append(
             f"the task {problem.task} is not fulfilled (visited: {sorted(visited) or 'none'}, "
@@ -211,6 +226,7 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
         final_regions=tuple(sorted(final, key=natural_key)),
         estimates=estimates,
         untimed_estimates=untimed,
+        conflict=conflict,
     )
 
 
