@@ -67,7 +67,7 @@ def check_support(problem: Problem, eng) -> None:
     supports = getattr(eng, "supports", frozenset())
     if problem.collisions and "collisions" not in supports:
         raise EngineError(
-            f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore (or another engine) for this scenario"
+            f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore or another engine"
         )
     if problem.robot_atoms and "robot_atoms" not in supports:
         raise EngineError(f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported")
