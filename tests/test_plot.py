@@ -52,7 +52,8 @@ def test_plot_without_a_display(tmp_path):
 
 
 def test_paper_figure_png_and_svg(tmp_path, paper_plan):
-    from opaqueplan.plot import region_styles, save_plot
+    from opaqueplan.plot import save_plot
+    from opaqueplan.style import region_styles
 
     p, plan = paper_plan
     save_plot(p, plan, tmp_path / "f.png")
@@ -102,7 +103,7 @@ def test_ros_map_plot_and_graph_plot(tmp_path):
 
 
 def test_estimates_over_time(paper_plan):
-    from opaqueplan.animate import estimates_over_time
+    from opaqueplan.timeline import estimates_over_time
 
     p, plan = paper_plan
     ws = p.workspace

@@ -24,50 +24,13 @@ from typing import Any
 import numpy as np
 
 from .files import write_atomic
-from .petrinet import LabeledPetriNet
 from .plan import Plan
-from .plot import (
-    Canvas,
-    _compress,
-    _draw_cells,
-    _legend,
-    _pyplot,
-    check_format,
-    figure_size,
-    lane_points,
-    lanes,
-    line_sizes,
-    region_styles,
-    robot_colour,
-)
+from .plot import Canvas, _draw_cells, _legend, _pyplot, check_format, figure_size, lanes, line_sizes
 from .problem import Problem
-from .verify import observations, timed_estimate
-
-
-def _starts_consistent(net: LabeledPetriNet, obs: Sequence[int | None]) -> set[int]:
-    """Start cells from which some timed run shows the observations ``obs`` (sub-steps 1..len)."""
-    cells = set(range(net.n_places))
-    for k in range(len(obs) - 1, -1, -1):
-        if (k + 1) % 2 == 1:  # odd sub-step: maybe one silent move
-            cells |= {int(net.src[t]) for t in net.T_u if int(net.dst[t]) in cells}
-        elif obs[k] is not None:
-            cells = {int(net.src[t]) for t in net.T(net.alphabet[obs[k]]) if int(net.dst[t]) in cells}
-    return cells
-
-
-def estimates_over_time(problem: Problem, path: Sequence[int]) -> list[set[int]]:
-    """The intruder's estimate after each sub-step 0..2h of a secret robot's ``path`` (place indices)."""
-    net = problem.net
-    obs = observations(net, path)
-    out = []
-    for k in range(len(path)):
-        if problem.hide == "final":
-            out.append(timed_estimate(net, obs[:k], path[0], "final"))
-        elif k == len(path) - 1:
-            out.append(timed_estimate(net, obs, path[-1], "initial"))
-        else:
-            out.append(_starts_consistent(net, obs[:k]))
-    return out
+from .style import compress as _compress
+from .style import lane_points, region_styles, robot_colour
+from .timeline import estimates_over_time, substep_name
+from .verify import observations
 
 
 def _position(cv: Canvas, path: Sequence[int], tau: float) -> np.ndarray:
@@ -84,13 +47,6 @@ def _trail(cv: Canvas, path: Sequence[int], tau: float, lane: float) -> np.ndarr
     if np.hypot(*(here - pts[-1])) > 1e-9:
         pts.append(here)
     return lane_points(np.array(pts), lane) if len(pts) > 1 else np.array(pts)
-
-
-def _substep_name(k: int) -> str:
-    if k == 0:
-        return "M_0 (start)"
-    i = (k + 1) // 2
-    return f"M_u{i} (silent sub-step)" if k % 2 == 1 else f"M_o{i} (observable sub-step)"
 
 
 def save_animation(
@@ -216,7 +172,7 @@ def save_animation(
         if seen:
             what = "where it may be" if problem.hide == "final" else "its possible starts"
             line2 += f"  |  {what}: " + ", ".join(seen)
-        title.set_text(f"{problem.name}: sub-step {step}/{n_sub}, {_substep_name(step)}\n{line2}")
+        title.set_text(f"{problem.name}: sub-step {step}/{n_sub}, {substep_name(step)}\n{line2}")
         return extra
 
     frames: list[Any] = []

@@ -15,6 +15,7 @@ from typing import Any
 
 from .errors import ScenarioError
 from .problem import Problem
+from .style import compress as _compress
 
 STATUSES = ("optimal", "feasible", "infeasible", "time_limit", "error")
 
@@ -312,15 +313,6 @@ def _json_value(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
-
-
-def _compress(path: Sequence[str]) -> list[str]:
-    """Cells of a path with repeats (waiting) dropped."""
-    out: list[str] = []
-    for c in path:
-        if not out or out[-1] != c:
-            out.append(c)
-    return out
 
 
 def _fired(net, path: Sequence[int], strict: bool = True) -> list[int]:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import importlib.util
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,18 +35,18 @@ from .errors import OpaqueplanError, ScenarioError
 from .files import write_atomic
 from .plan import Plan
 from .problem import Problem
-from .spec import atoms
-
-# The paper's robots are blue (r1) and red (r2); more robots take further distinct hues.
-ROBOT_COLOURS = ("#1f4fd6", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
-                 "#7f7f00", "#000080")
-VISIT_COLOURS = ("#f6a04d", "#8ec5f0", "#d7a6f0", "#f09cb4", "#a6e0d6", "#c8b48c")
-AVOID_COLOUR = "#f3e25b"
-FINAL_COLOUR = "#7fd17f"
-OTHER_COLOUR = "#d9d9d9"
-FREE_COLOUR = "#ffffff"
-OBSTACLE_COLOUR = "#3b3b3b"
-UNOBS_COLOUR = "#bdbdbd"
+from .style import (
+    FREE_COLOUR,
+    OBSTACLE_COLOUR,
+    UNOBS_COLOUR,
+    RegionStyle,
+    cell_points,
+    hex_rgb,
+    lane_points,
+    region_styles,
+    robot_colour,
+)
+from .style import compress as _compress
 
 FORMATS = (".png", ".svg", ".pdf")
 
@@ -77,53 +76,6 @@ def check_format(path: str | Path, option: str = "--plot", formats: Sequence[str
         raise OpaqueplanError(f"{option}: drawing needs matplotlib: pip install 'opaqueplan[plot]'")
 
 
-def robot_colour(j: int) -> str:
-    return ROBOT_COLOURS[j % len(ROBOT_COLOURS)]
-
-
-@dataclass(frozen=True)
-class RegionStyle:
-    """How a region is shown: its role and fill colour."""
-
-    name: str
-    role: str  # visit | avoid | final | other
-    colour: str
-
-
-def region_styles(problem: Problem) -> list[RegionStyle]:
-    """Regions coloured by role; visit regions of one disjunction share a hue, as in Fig. 3."""
-    frag = problem.fragment
-    visit_groups: list[tuple[str, ...]]
-    if frag is not None:
-        visit_groups = list(frag.visit_groups)
-    else:
-        visit_groups = [(a.region,) for a in atoms(problem.task) if a.kind == "visit"]
-    forbidden = set(frag.avoid) if frag is not None else {
-        rn for rn, cells in problem.regions.items() if cells and cells <= problem.forbidden
-    }
-    finals = {a.region for a in atoms(problem.task) if a.kind == "final"}
-    group_of: dict[str, int] = {}
-    for g, names in enumerate(visit_groups):
-        for n in names:
-            group_of.setdefault(n, g)
-    out = []
-    for name in problem.regions:
-        if name in forbidden:
-            out.append(RegionStyle(name, "avoid", AVOID_COLOUR))
-        elif name in finals:
-            out.append(RegionStyle(name, "final", FINAL_COLOUR))
-        elif name in group_of:
-            out.append(RegionStyle(name, "visit", VISIT_COLOURS[group_of[name] % len(VISIT_COLOURS)]))
-        else:
-            out.append(RegionStyle(name, "other", OTHER_COLOUR))
-    return out
-
-
-def _hex_rgb(colour: str) -> tuple[float, float, float]:
-    c = colour.lstrip("#")
-    return tuple(int(c[i : i + 2], 16) / 255 for i in (0, 2, 4))  # type: ignore[return-value]
-
-
 class Canvas:
     """The drawn workspace: axes plus the mapping from cells to points."""
 
@@ -131,15 +83,7 @@ class Canvas:
         self.problem = problem
         self.ax = ax
         self.compact = compact  # large map: no grid lines, no cell names
-        ws = problem.workspace
-        if ws.coords is None:
-            # A graph without coordinates: its cells on a circle.
-            n = ws.n_cells
-            ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
-            r = max(1.0, n / (2 * np.pi))
-            self.xy = np.c_[r * np.cos(ang), r * np.sin(ang)]
-        else:
-            self.xy = np.asarray(ws.coords, dtype=float)
+        self.xy = cell_points(problem)
 
     def point(self, cell: int) -> np.ndarray:
         return self.xy[cell]
@@ -186,12 +130,12 @@ def _draw_cells(cv: Canvas, styles: list[RegionStyle], show_names: bool) -> None
         return
     rows, cols = ws.rows, ws.cols
     img = np.empty((rows, cols, 3))
-    img[:] = _hex_rgb(OBSTACLE_COLOUR)
-    free = _hex_rgb(FREE_COLOUR)
+    img[:] = hex_rgb(OBSTACLE_COLOUR)
+    free = hex_rgb(FREE_COLOUR)
     for x, y in ws.coords or ():
         img[y, x] = free
     for st in styles:
-        rgb = _hex_rgb(st.colour)
+        rgb = hex_rgb(st.colour)
         for c in problem.regions[st.name]:
             x, y = ws.coords[c]  # type: ignore[index]
             img[y, x] = rgb
@@ -199,7 +143,7 @@ def _draw_cells(cv: Canvas, styles: list[RegionStyle], show_names: bool) -> None
     for c in unobs:
         x, y = ws.coords[c]  # type: ignore[index]
         if img[y, x].tolist() == list(free):
-            img[y, x] = _hex_rgb(UNOBS_COLOUR)
+            img[y, x] = hex_rgb(UNOBS_COLOUR)
     extent = (-0.5, cols - 0.5, rows - 0.5, -0.5)
     pixels = ws.metadata.get("pixels")
     if pixels is not None and ws.metadata.get("pixels_per_cell", 1) > 1:
@@ -235,39 +179,6 @@ def _draw_cells(cv: Canvas, styles: list[RegionStyle], show_names: bool) -> None
     ax.set_xlim(-0.5, cols - 0.5)
     ax.set_ylim(rows - 0.5, -0.5)
     ax.set_aspect("equal")
-
-
-def _compress(cells: Sequence[int]) -> list[int]:
-    out: list[int] = []
-    for c in cells:
-        if not out or out[-1] != c:
-            out.append(c)
-    return out
-
-
-def lane_points(pts: np.ndarray, lane: float) -> np.ndarray:
-    """The polyline moved ``lane`` to the right of the direction of travel, segment by segment.
-
-    A robot going s5 -> s9 -> s5 then draws two parallel strokes instead of one
-    retraced line, and a twin on a wider lane stays visible beside its robot.
-    """
-    if len(pts) < 2 or lane == 0:
-        return pts
-    units = []
-    for a, b in zip(pts, pts[1:]):
-        d = b - a
-        units.append(d / (float(np.hypot(*d)) or 1.0))
-    # y grows downwards on screen, so (-uy, ux) points to the right of travel.
-    rights = [np.array([-u[1], u[0]]) * lane for u in units]
-    out = [pts[0] + rights[0]]
-    for i in range(1, len(pts) - 1):
-        cos = float(np.dot(units[i - 1], units[i]))
-        if cos < -0.99:  # a U-turn: go across to the other lane
-            out += [pts[i] + rights[i - 1], pts[i] + rights[i]]
-        else:  # a mitred corner, so both lanes meet without a hook
-            out.append(pts[i] + (rights[i - 1] + rights[i]) / (1.0 + cos))
-    out.append(pts[-1] + rights[-1])
-    return np.array(out)
 
 
 def line_sizes(scale: float) -> tuple[float, float]:

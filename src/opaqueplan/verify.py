@@ -115,8 +115,18 @@ def timed_estimate(net: LabeledPetriNet, obs: Sequence[int | None], known: int, 
     ``hide='initial'``: start cells from which the known final cell ``known`` is reached.
     """
     forward = hide == "final"
+    return _estimates(net, obs, known, forward)[-1]
+
+
+def estimate_prefixes(net: LabeledPetriNet, obs: Sequence[int | None], start: int) -> list[set[int]]:
+    """The ``hide='final'`` estimate after each sub-step 0..len(obs): one pass for every prefix of ``obs``."""
+    return _estimates(net, obs, start, True)
+
+
+def _estimates(net: LabeledPetriNet, obs: Sequence[int | None], known: int, forward: bool) -> list[set[int]]:
     moves = _moves(net, forward)
     cells = {known}
+    out = [cells]
     steps = range(len(obs)) if forward else range(len(obs) - 1, -1, -1)
     for k in steps:
         substep = k + 1
@@ -124,7 +134,8 @@ def timed_estimate(net: LabeledPetriNet, obs: Sequence[int | None], known: int, 
             cells = cells | _step(moves, cells, -1)
         elif obs[k] is not None:  # even: an observable move (silence means the robot stayed)
             cells = _step(moves, cells, obs[k])
-    return cells
+        out.append(cells)
+    return out
 
 
 def untimed_estimate(net: LabeledPetriNet, word: Sequence[int], known: int, hide: str) -> set[int]:

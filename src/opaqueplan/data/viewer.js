@@ -1,0 +1,365 @@
+// The opaqueplan plan viewer: draws the data that opaqueplan.view computed; computes nothing of the plan.
+(function () {
+  "use strict";
+  const D = JSON.parse(document.getElementById("plan-data").textContent);
+  const NS = "http://www.w3.org/2000/svg";
+  const svg = document.getElementById("map");
+  const C = D.cells;
+  const U = D.spacing; // 1 on grids, the shortest edge on graphs
+  const nCells = C.names.length;
+  const $ = (id) => document.getElementById(id);
+
+  function el(tag, attrs, parent) {
+    const e = document.createElementNS(NS, tag);
+    for (const k in attrs) e.setAttribute(k, attrs[k]);
+    if (parent) parent.appendChild(e);
+    return e;
+  }
+  function html(tag, text, parent, cls) {
+    const e = document.createElement(tag);
+    if (text !== undefined) e.textContent = text;
+    if (cls) e.className = cls;
+    if (parent) parent.appendChild(e);
+    return e;
+  }
+  const r3 = (v) => Math.round(v * 1000) / 1000;
+
+  // -- cells as shapes: row runs of squares on grids (one subpath per run), circles on graphs --
+  let cellAt = null;
+  if (D.grid) {
+    cellAt = new Int32Array(D.cols * D.rows).fill(-1);
+    for (let i = 0; i < nCells; i++) cellAt[C.y[i] * D.cols + C.x[i]] = i;
+  }
+  function fillPath(cells) {
+    if (!D.grid) return circles(cells, 0.34 * U);
+    const rows = new Map();
+    for (const c of cells) {
+      const y = C.y[c];
+      if (!rows.has(y)) rows.set(y, []);
+      rows.get(y).push(C.x[c]);
+    }
+    const parts = [];
+    for (const [y, xs] of rows) {
+      xs.sort((a, b) => a - b);
+      let start = xs[0], prev = xs[0];
+      for (let i = 1; i <= xs.length; i++) {
+        if (i < xs.length && xs[i] === prev + 1) { prev = xs[i]; continue; }
+        const w = prev - start + 1;
+        parts.push(`M${start - 0.5} ${y - 0.5}h${w}v1h${-w}z`);
+        if (i < xs.length) start = prev = xs[i];
+      }
+    }
+    return parts.join("");
+  }
+  function circles(cells, r) {
+    return cells.map((c) => `M${r3(C.x[c] - r)} ${C.y[c]}a${r} ${r} 0 1 0 ${2 * r} 0a${r} ${r} 0 1 0 ${-2 * r} 0z`).join("");
+  }
+  function outlinePath(cells, inset) {
+    if (!D.grid) return circles(cells, (0.5 - inset) * U);
+    const s = 1 - 2 * inset;
+    return cells.map((c) => `M${r3(C.x[c] - 0.5 + inset)} ${r3(C.y[c] - 0.5 + inset)}h${r3(s)}v${r3(s)}h${r3(-s)}z`).join("");
+  }
+
+  // -- the map --
+  const [bx0, by0, bx1, by1] = D.bounds;
+  const mapLayer = $("layer-map"), axesLayer = $("layer-axes"), planLayer = $("layer-plan"), robotLayer = $("layer-robots");
+  const all = [...Array(nCells).keys()];
+  const regionsOf = Array.from({ length: nCells }, () => []);
+  for (const reg of D.regions) for (const c of reg.cells) regionsOf[c].push(reg);
+  const unobs = new Set(D.unobservable);
+  if (D.grid) {
+    el("rect", { x: bx0, y: by0, width: bx1 - bx0, height: by1 - by0, fill: D.colours.obstacle }, mapLayer);
+    el("path", { d: fillPath(all), fill: D.colours.free, class: "free" }, mapLayer);
+  } else {
+    const d = D.edges.map(([a, b]) => `M${C.x[a]} ${C.y[a]}L${C.x[b]} ${C.y[b]}`).join("");
+    el("path", { d: d, stroke: "#999", "stroke-width": 0.06 * U, fill: "none", class: "edges" }, mapLayer);
+    el("path", { d: circles(all, 0.34 * U), fill: D.colours.free, stroke: "#666", "stroke-width": 0.04 * U }, mapLayer);
+  }
+  for (const z of D.observation.zones) el("path", { d: fillPath(z.cells), fill: z.colour, class: "zone", "data-zone": z.label }, mapLayer);
+  if (D.unobservable.length) el("path", { d: fillPath(D.unobservable), fill: D.colours.unobservable }, mapLayer);
+  for (const reg of D.regions) el("path", { d: fillPath(reg.cells), fill: reg.colour, class: "region", "data-region": reg.name }, mapLayer);
+  if (D.unobservable.length) el("path", { d: fillPath(D.unobservable), fill: "url(#hatch)", class: "unobservable" }, mapLayer);
+  if (D.grid && (bx1 - bx0) * (by1 - by0) <= 2500) {
+    const parts = [];
+    for (let x = bx0; x <= bx1 + 1e-9; x++) parts.push(`M${x} ${by0}V${by1}`);
+    for (let y = by0; y <= by1 + 1e-9; y++) parts.push(`M${bx0} ${y}H${bx1}`);
+    el("path", { d: parts.join(""), class: "gridlines" }, mapLayer);
+  }
+  if (nCells <= (D.grid ? 256 : 400)) {
+    const g = el("g", { "font-size": (D.grid ? 0.18 : 0.3) * U, fill: "#444", "stroke-width": 0.04 * U }, mapLayer);
+    for (let i = 0; i < nCells; i++) {
+      const t = D.grid ? el("text", { x: C.x[i] - 0.44, y: C.y[i] - 0.26 }, g) : el("text", { x: C.x[i] + 0.4 * U, y: C.y[i] - 0.4 * U }, g);
+      t.textContent = C.names[i];
+    }
+  }
+
+  // -- axes: column or row labels of the observation model; cell numbers on the other sides --
+  const axisText = [];
+  function axisLabels() {
+    if (!D.grid) return;
+    const obs = D.observation;
+    const span = (lo, hi) => { const out = []; for (let i = Math.ceil(lo); i <= Math.floor(hi); i++) out.push(i); return out; };
+    const cols = span(bx0 + 0.5, bx1 - 0.5), rows = span(by0 + 0.5, by1 - 0.5);
+    // Every 1st, 2nd, 5th, 10th, ... column: about 25 labels along a side.
+    const every = (n) => [1, 2, 5, 10, 20, 50, 100, 200, 500].find((k) => n / k <= 25) || 1000;
+    const sx = every(cols.length), sy = every(rows.length);
+    const g = el("g", { fill: "#333", "stroke-width": 0 }, axesLayer);
+    const add = (x, y, text, anchor, cls) => {
+      const t = el("text", { x: x, y: y, "text-anchor": anchor, "dominant-baseline": "middle", class: cls }, g);
+      t.textContent = text;
+      // The widest font that keeps neighbouring labels apart: rows are one line high, columns a word wide.
+      const room = anchor === "middle" ? sx / (0.62 * Math.max(2, text.length)) : 0.9 * sy;
+      axisText.push({ t: t, room: room });
+    };
+    for (const x of cols) if (x % sx === 0) add(x, by1 + 0.35, String(x), "middle", "num");
+    for (const y of rows) if (y % sy === 0) add(bx0 - 0.3, y, String(y), "end", "num");
+    if (obs.axis === "x") for (const x of cols) { if (x % sx === 0) add(x, by0 - 0.35, obs.labels[x], "middle", "obs"); }
+    if (obs.axis === "y") for (const y of rows) { if (y % sy === 0) add(bx1 + 0.3, y, obs.labels[y], "start", "obs"); }
+    for (const a of axisText) if (a.t.getAttribute("class") === "obs") a.t.setAttribute("fill", "#1a237e");
+  }
+  axisLabels();
+
+  // -- the plan --
+  const steps = D.steps;
+  const robots = D.robots.map((r, j) => {
+    const g = el("g", { "data-robot": r.name }, planLayer);
+    const pts = (line) => line.map((p) => p.join(",")).join(" ");
+    const o = { r: r, j: j };
+    o.line = el("polyline", { points: pts(r.line), stroke: r.colour, "stroke-width": 2.6, opacity: 0.85, class: "line" }, g);
+    if (r.twin) {
+      o.twinLine = el("polyline", { points: pts(r.twinLine), stroke: r.colour, "stroke-width": 2, opacity: 0.9, class: "line twin-line", "stroke-dasharray": "5 3" }, g);
+    }
+    if (r.estimates) {
+      o.est = el("g", { class: "estimate", "data-robot": r.name }, g);
+      o.estPath = el("path", { fill: r.colour, "fill-opacity": 0.16, stroke: r.colour, "stroke-width": 2, "stroke-dasharray": "2 1.5" }, o.est);
+    }
+    const start = r.path[0];
+    const sq = 0.16 * U;
+    o.startMark = el("rect", { x: C.x[start] - sq, y: C.y[start] - sq, width: 2 * sq, height: 2 * sq, fill: r.colour, stroke: "#fff", "stroke-width": 1, class: "start" }, g);
+    if (r.twin) {
+      o.twinDot = el("circle", { fill: "#fff", stroke: r.colour, "stroke-width": 2.5, class: "robot scaled twin", "data-r": 0.26, "data-min": 5, style: "vector-effect: non-scaling-stroke", "data-robot": r.name }, robotLayer);
+    }
+    o.dot = el("g", { class: "robot", "data-robot": r.name }, robotLayer);
+    el("circle", { r: 0.28 * U, fill: r.colour, stroke: "#fff", "stroke-width": r.moves ? 1.5 : 4, class: "scaled", "data-r": 0.28, "data-min": 7, style: "vector-effect: non-scaling-stroke" }, o.dot);
+    if (!r.moves) el("circle", { r: 0.5 * U, fill: "none", stroke: r.colour, "stroke-width": 2, class: "scaled", "data-r": 0.52, "data-min": 10, style: "vector-effect: non-scaling-stroke" }, o.dot);
+    o.label = el("text", { x: 0.45 * U, y: -0.45 * U, fill: r.colour, "font-weight": "bold", "stroke-width": 0.12 * U, class: "name" }, o.dot);
+    return o;
+  });
+
+  // -- the panel --
+  $("title").textContent = D.title;
+  $("subtitle").textContent = D.subtitle + (D.ok === false ? " · THE PLAN DOES NOT VERIFY" : "");
+  const slider = $("slider");
+  slider.max = steps;
+  const tbody = document.querySelector("#robots tbody");
+  for (const o of robots) {
+    const r = o.r;
+    const tr = html("tr", undefined, tbody);
+    tr.dataset.robot = r.name;
+    const name = html("td", undefined, tr);
+    html("span", undefined, name, "swatch").style.background = r.colour;
+    html("span", r.name + (r.secret ? " (secret)" : "") + (r.moves ? "" : " (stays)"), name);
+    o.cellCell = html("td", "", tr);
+    o.seenCell = html("td", "", tr);
+    o.estCell = html("td", r.estimates ? "" : "–", tr);
+    const show = html("td", undefined, tr);
+    const toggle = (what, targets) => {
+      const lab = html("label", undefined, show);
+      const box = html("input", undefined, lab);
+      box.type = "checkbox"; box.checked = true; box.dataset.toggle = what;
+      lab.appendChild(document.createTextNode(what));
+      box.addEventListener("change", () => { for (const t of targets) t.classList.toggle("hide", !box.checked); });
+    };
+    toggle("path", [o.line, o.startMark]);
+    if (r.twin) toggle("twin", [o.twinLine, o.twinDot]);
+    if (r.estimates) toggle("estimate", [o.est]);
+  }
+  const finals = robots.filter((o) => o.r.estimate).map((o) =>
+    `the intruder's ${D.hide === "final" ? "final" : "start"} estimate of ${o.r.name}: ${o.r.estimate.length} cells {${short(o.r.estimate)}}`);
+  $("finals").textContent = finals.join("; ");
+  function short(names) { return names.length <= 8 ? names.join(", ") : names.slice(0, 6).join(", ") + `, … (${names.length - 6} more)`; }
+  $("observation").textContent = D.observation.text + ".";
+  const legend = $("legend");
+  const entry = (colour, text, hatch) => {
+    const li = html("li", undefined, legend);
+    const box = html("span", undefined, li, "box");
+    box.style.background = hatch ? "repeating-linear-gradient(45deg,#bdbdbd 0 3px,#6a6a6a 3px 4px)" : colour;
+    html("span", text, li);
+  };
+  for (const [colour, , text] of D.legend) entry(colour, text);
+  for (const z of D.observation.zones) entry(z.colour, `zone ${z.label} (${z.cells.length} cells): a move into it shows ${z.label}`);
+  if (D.unobservable.length) entry(null, `unobservable (${D.unobservable.length} cells): moves into them are silent`, true);
+  if (D.grid) entry(D.colours.obstacle, "obstacle");
+  entry("#fff", "robot: filled disc; twin: hollow disc on a dashed line; estimate: outlined cells");
+
+  // An estimate cell is outlined at least 12 px wide, so two cells of a 161-column map still show.
+  function drawEstimate(o) {
+    const inset = Math.min(0.04 + 0.05 * (o.j % 3), 0.5 - 6 / (pxPerUnit() * U));
+    o.estPath.setAttribute("d", outlinePath(o.r.estimates[step], inset));
+  }
+
+  // -- one sub-step --
+  let step = 0;
+  function show(k) {
+    step = Math.max(0, Math.min(steps, k));
+    slider.value = step;
+    document.body.dataset.step = step;
+    if (history.replaceState) history.replaceState(null, "", `#step=${step}`);
+    const stopped = step > D.lastMove && D.lastMove < steps ? " · every robot has stopped" : "";
+    $("step").textContent = `sub-step ${step}/${steps}: ${D.stepNames[step]}${stopped}`;
+    for (const o of robots) {
+      const r = o.r, c = r.path[step];
+      o.dot.style.transform = `translate(${C.x[c]}px, ${C.y[c]}px)`;
+      o.dot.dataset.cell = C.names[c];
+      o.cellCell.textContent = C.names[c];
+      const seen = r.seen[step];
+      o.seenCell.textContent = step === 0 ? "(start)" : seen === null ? "nothing" : seen;
+      o.dot.dataset.seen = seen === null ? "" : seen;
+      let label = r.name;
+      if (r.twin) {
+        const t = r.twin[step];
+        o.twinDot.setAttribute("cx", C.x[t]); o.twinDot.setAttribute("cy", C.y[t]);
+        o.twinDot.dataset.cell = C.names[t];
+      }
+      if (r.estimates) {
+        const est = r.estimates[step];
+        drawEstimate(o);
+        o.est.dataset.count = est.length;
+        o.estCell.textContent = `${est.length} cell${est.length === 1 ? "" : "s"}`;
+        label += ` · ${est.length}`;
+      }
+      o.label.textContent = label;
+    }
+  }
+  slider.addEventListener("input", () => { stop(); show(+slider.value); });
+
+  // -- play and pause --
+  let timer = null;
+  function stop() { if (timer) clearInterval(timer); timer = null; $("play").innerHTML = "&#x25B6;"; }
+  function play() {
+    if (timer) return stop();
+    if (step >= steps) show(0);
+    $("play").textContent = "❚❚";
+    timer = setInterval(() => { if (step >= steps) stop(); else show(step + 1); }, +$("speed").value);
+  }
+  $("play").addEventListener("click", play);
+  $("speed").addEventListener("change", () => { if (timer) { stop(); play(); } });
+  $("first").addEventListener("click", () => { stop(); show(0); });
+  $("last").addEventListener("click", () => { stop(); show(steps); });
+  $("prev").addEventListener("click", () => { stop(); show(step - 1); });
+  $("next").addEventListener("click", () => { stop(); show(step + 1); });
+
+  // -- zoom and pan (the viewBox) --
+  // The whole map with room around it for the axis labels (about 40 px beside, 24 px above and below).
+  function fit() {
+    const w = bx1 - bx0, h = by1 - by0;
+    const ppu = Math.min((svg.clientWidth - 80) / w, (svg.clientHeight - 50) / h) || 1;
+    const mx = Math.max(0.6 * U, 40 / ppu), my = Math.max(0.6 * U, 24 / ppu);
+    return { x: bx0 - mx, y: by0 - my, w: w + 2 * mx, h: h + 2 * my };
+  }
+  let home = fit();
+  let vb = { ...home };
+  function pxPerUnit() { return Math.min(svg.clientWidth / vb.w, svg.clientHeight / vb.h) || 1; }
+  function applyView() {
+    svg.setAttribute("viewBox", `${vb.x} ${vb.y} ${vb.w} ${vb.h}`);
+    const ppu = pxPerUnit();
+    for (const e of svg.querySelectorAll(".scaled")) e.setAttribute("r", Math.max(+e.dataset.r * U, +e.dataset.min / ppu));
+    const font = 13 / ppu;
+    for (const o of robots) { o.label.setAttribute("font-size", font); o.label.setAttribute("x", Math.max(0.45 * U, 8 / ppu)); o.label.setAttribute("y", -Math.max(0.45 * U, 8 / ppu)); o.label.setAttribute("stroke-width", font / 5); }
+    for (const a of axisText) a.t.setAttribute("font-size", Math.min(11 / ppu, a.room));
+    for (const o of robots) if (o.r.estimates) drawEstimate(o);
+  }
+  function zoom(f, cx, cy) {
+    const w = Math.min(Math.max(vb.w * f, 4 * U), home.w * 4);
+    const k = w / vb.w;
+    if (cx === undefined) { cx = vb.x + vb.w / 2; cy = vb.y + vb.h / 2; }
+    vb = { x: cx - (cx - vb.x) * k, y: cy - (cy - vb.y) * k, w: vb.w * k, h: vb.h * k };
+    applyView();
+  }
+  function userPoint(ev) {
+    const p = svg.createSVGPoint();
+    p.x = ev.clientX; p.y = ev.clientY;
+    return p.matrixTransform(svg.getScreenCTM().inverse());
+  }
+  svg.addEventListener("wheel", (ev) => { ev.preventDefault(); const p = userPoint(ev); zoom(Math.exp(ev.deltaY * 0.0015), p.x, p.y); }, { passive: false });
+  let drag = null;
+  svg.addEventListener("pointerdown", (ev) => { drag = { x: ev.clientX, y: ev.clientY, vb: { ...vb } }; svg.setPointerCapture(ev.pointerId); svg.classList.add("panning"); });
+  svg.addEventListener("pointermove", (ev) => {
+    if (drag) {
+      const ppu = pxPerUnit();
+      vb = { ...drag.vb, x: drag.vb.x - (ev.clientX - drag.x) / ppu, y: drag.vb.y - (ev.clientY - drag.y) / ppu };
+      applyView();
+    }
+    hover(ev);
+  });
+  const endDrag = () => { drag = null; svg.classList.remove("panning"); };
+  svg.addEventListener("pointerup", endDrag);
+  svg.addEventListener("pointercancel", endDrag);
+  $("zoom-in").addEventListener("click", () => zoom(1 / 1.5));
+  $("zoom-out").addEventListener("click", () => zoom(1.5));
+  $("zoom-fit").addEventListener("click", () => { vb = { ...home }; applyView(); });
+  window.addEventListener("resize", () => { home = fit(); applyView(); });
+
+  // -- hovering: what a cell is --
+  const tip = $("tooltip");
+  function cellUnder(p) {
+    if (D.grid) {
+      const x = Math.round(p.x), y = Math.round(p.y);
+      if (x < 0 || y < 0 || x >= D.cols || y >= D.rows) return { cell: -1 };
+      return { cell: cellAt[y * D.cols + x], x: x, y: y };
+    }
+    let best = -1, bd = (0.5 * U) ** 2;
+    for (let i = 0; i < nCells; i++) { const d = (C.x[i] - p.x) ** 2 + (C.y[i] - p.y) ** 2; if (d < bd) { bd = d; best = i; } }
+    return { cell: best };
+  }
+  function describe(c) {
+    const lines = [];
+    const xy = C.xy ? ` [${C.xy[c][0]}, ${C.xy[c][1]}]` : "";
+    lines.push(`<b>${esc(C.names[c])}</b>${xy}`);
+    if (C.metres && C.metres[c]) lines.push(`x ${C.metres[c][0].toFixed(2)} m, y ${C.metres[c][1].toFixed(2)} m`);
+    for (const reg of regionsOf[c]) lines.push(`region ${esc(reg.name)} (${reg.role})`);
+    if (unobs.has(c)) lines.push("unobservable: a move into it is silent");
+    else if (C.label[c] !== null) lines.push(`a move into it shows ${esc(C.label[c])}`);
+    for (const o of robots) {
+      if (o.r.path[step] === c) lines.push(`${esc(o.r.name)} is here`);
+      if (o.r.twin && o.r.twin[step] === c) lines.push(`${esc(o.r.name)}'s twin is here`);
+      if (o.r.estimates && o.r.estimates[step].includes(c)) lines.push(`in the intruder's estimate of ${esc(o.r.name)}`);
+    }
+    return lines.join("<br>");
+  }
+  function esc(s) { return String(s).replace(/[&<>"]/g, (ch) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[ch]); }
+  function hover(ev) {
+    if (drag) { tip.hidden = true; return; }
+    const u = cellUnder(userPoint(ev));
+    if (u.cell < 0 && u.x === undefined) { tip.hidden = true; return; }
+    tip.innerHTML = u.cell >= 0 ? describe(u.cell) : `[${u.x}, ${u.y}]: obstacle`;
+    tip.dataset.cell = u.cell >= 0 ? C.names[u.cell] : "";
+    tip.hidden = false;
+    const box = svg.getBoundingClientRect();
+    const x = ev.clientX - box.left + 14, y = ev.clientY - box.top + 14;
+    tip.style.left = Math.min(x, box.width - tip.offsetWidth - 4) + "px";
+    tip.style.top = Math.min(y, box.height - tip.offsetHeight - 4) + "px";
+  }
+  svg.addEventListener("pointerleave", () => { tip.hidden = true; });
+
+  // -- keyboard --
+  document.addEventListener("keydown", (ev) => {
+    if (ev.target instanceof HTMLInputElement && ev.target.type === "range" && ev.key.startsWith("Arrow")) return;
+    if (ev.target instanceof HTMLSelectElement) return;
+    const keys = {
+      ArrowRight: () => { stop(); show(step + 1); }, ArrowLeft: () => { stop(); show(step - 1); },
+      ArrowUp: () => { stop(); show(step + 1); }, ArrowDown: () => { stop(); show(step - 1); },
+      Home: () => { stop(); show(0); }, End: () => { stop(); show(steps); },
+      " ": play, "+": () => zoom(1 / 1.5), "=": () => zoom(1 / 1.5), "-": () => zoom(1.5),
+      "0": () => { vb = { ...home }; applyView(); },
+    };
+    if (keys[ev.key]) { ev.preventDefault(); keys[ev.key](); }
+  });
+
+  // #step=N in the address opens the page at sub-step N (and the address follows the slider).
+  const m = /step=(\d+)/.exec(location.hash);
+  show(m ? +m[1] : 0);
+  applyView();
+  requestAnimationFrame(() => svg.classList.add("animate")); // robots glide from now on, not into their first place
+  window.opaqueplanViewer = { show: show, step: () => step, steps: steps };
+})();

@@ -1,0 +1,84 @@
+"""A plan sub-step by sub-step: what the intruder saw and what it still considers possible.
+
+The animation and the browser viewer show these; the verifier's
+:func:`opaqueplan.verify.timed_estimate` is the definition they follow.
+
+* ``hide: final``: after sub-step k, the cells the robot may be in, given its
+  known start and the observations of sub-steps 1..k; after the last
+  sub-step this is the verifier's estimate.
+* ``hide: initial``: the start cells from which the observations so far can
+  be produced; at the last sub-step the known final cell narrows it to the
+  verifier's estimate.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.plan import Plan
+>>> p = paper_problem()
+>>> plan = Plan.from_dict({"horizon": 4, "robots": {"r1": {"firings": ["t3", "t17", "t18", "t15"]},
+...                                                  "r2": {"firings": ["t48", "t40"]}}}, p)
+>>> path = [p.workspace.index[c] for c in plan.robot("r1").path]
+>>> [len(e) for e in estimates_over_time(p, path)]
+[1, 1, 1, 1, 2, 2, 2, 2, 2]
+>>> labels_seen(p, path)
+[None, None, 'e1', None, 'e1', None, 'e1', None, 'e2']
+>>> last_move(p, plan)
+8
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from .petrinet import LabeledPetriNet
+from .plan import Plan
+from .problem import Problem
+from .verify import estimate_prefixes, observations, timed_estimate
+
+
+def _starts_consistent(net: LabeledPetriNet, obs: Sequence[int | None]) -> set[int]:
+    """Start cells from which some timed run shows the observations ``obs`` (sub-steps 1..len)."""
+    cells = set(range(net.n_places))
+    for k in range(len(obs) - 1, -1, -1):
+        if (k + 1) % 2 == 1:  # odd sub-step: maybe one silent move
+            cells |= {int(net.src[t]) for t in net.T_u if int(net.dst[t]) in cells}
+        elif obs[k] is not None:
+            cells = {int(net.src[t]) for t in net.T(net.alphabet[obs[k]]) if int(net.dst[t]) in cells}
+    return cells
+
+
+def estimates_over_time(problem: Problem, path: Sequence[int]) -> list[set[int]]:
+    """The intruder's estimate after each sub-step 0..2h of a secret robot's ``path`` (place indices)."""
+    net = problem.net
+    obs = observations(net, path)
+    if problem.hide == "final":
+        return estimate_prefixes(net, obs, path[0])
+    out = [_starts_consistent(net, obs[:k]) for k in range(len(path) - 1)]
+    out.append(timed_estimate(net, obs, path[-1], "initial"))
+    return out
+
+
+def labels_seen(problem: Problem, path: Sequence[int]) -> list[str | None]:
+    """The label the intruder saw at each sub-step 0..2h (None: nothing; sub-step 0 shows nothing)."""
+    net = problem.net
+    return [None] + [net.alphabet[o] if o is not None else None for o in observations(net, path)]
+
+
+def last_move(problem: Problem, plan: Plan) -> int:
+    """The last sub-step in which a robot or a twin moves (0 when nobody moves)."""
+    ws = problem.workspace
+    last = 0
+    for r in plan.robots:
+        for p in (r.path, r.twin.path if r.twin is not None else ()):
+            for k in range(1, len(p)):
+                if ws.index[p[k]] != ws.index[p[k - 1]]:
+                    last = max(last, k)
+    return last
+
+
+def substep_name(k: int) -> str:
+    """``M_0 (start)``, ``M_u1 (silent sub-step)``, ``M_o1 (observable sub-step)``, ..."""
+    if k == 0:
+        return "M_0 (start)"
+    i = (k + 1) // 2
+    return f"M_u{i} (silent sub-step)" if k % 2 == 1 else f"M_o{i} (observable sub-step)"
