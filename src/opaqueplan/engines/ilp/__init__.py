@@ -51,16 +51,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import EngineError
-from ..milp import AUX, FIRE, MILP, WAIT, MILPBuilder
-from ..plan import SolveStats
-from ..problem import Problem
-from ..solvers import SolverOptions, get_backend
-from ..solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative_gap
-from ..spec import And as AndF
-from ..spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
-from .base import EngineResult, SolveOptions
-from .search.horizon import scan_horizons
+from ...errors import EngineError
+from ...milp import AUX, FIRE, MILP, WAIT, MILPBuilder
+from ...plan import SolveStats
+from ...problem import Problem
+from ...solvers import SolverOptions, get_backend
+from ...solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative_gap
+from ...spec import And as AndF
+from ...spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
+from ..base import EngineResult, SolveOptions
+from ..search.horizon import scan_horizons
 
 MERGED = -1  # ColumnMap.robot of the merged flow of the non-secret robots
 
@@ -1075,7 +1075,7 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
 
 def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int, ...]]) -> np.ndarray | None:
     """The column vector of a known plan (a MIP start), or None if the plan does not fit the model."""
-    from ..spec import evaluate
+    from ...spec import evaluate
 
     x = np.zeros(model.milp.n_cols)
     h2 = 2 * problem.horizon
@@ -1140,7 +1140,7 @@ def _warm_start(problem: Problem, model: ILPModel, options: SolveOptions) -> tup
 
     The flag says whether the start is a proven optimum (search finished within its limit).
     """
-    from . import ENGINES, get_engine
+    from .. import ENGINES, get_engine
 
     if "search" not in ENGINES:
         return None, "no warm start (engine search not available)", False
@@ -1254,7 +1254,7 @@ def _lp_guided(
     keeps the new model's LP quick. Returns the model to solve, its start, a
     proven lower bound (rounded up when costs are integers) and a note.
     """
-    from ..solvers.highs import relax
+    from ...solvers.highs import relax
 
     milp = model.milp
     upper = float(milp.c @ start + milp.offset)
