@@ -39,16 +39,14 @@ def forced(monkeypatch):
         real = ilp_mod.formulate
         twin, _, entries = model.partition("-")
         states = 0 if entries == "plain" else ilp_mod.MAX_TRACKED  # plain: count entries, no visit states
-        first = True if entries == "True" else (int(entries) if entries.isdigit() else False)
         monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto", pair_keep=None, **_: real(
-            p, twin, first_entries=first, visit_states=states, pair_keep=pair_keep))
+            p, twin, visit_states=states, pair_keep=pair_keep))
         monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
 
     return force
 
 
-@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-1", "pair-2", "split-True", "split-plain",
-                                   "pair-plain"])
+@pytest.mark.parametrize("model", ["auto", "pair", "split", "split-plain", "pair-plain"])
 @pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: r.name)
 def test_reference_optima(ref, model, forced):
     forced(model)
@@ -147,8 +145,6 @@ def test_constant_false_task_is_infeasible_with_a_reason():
 def test_auto_horizon_and_bad_arguments():
     plan = opaqueplan.solve(paper_problem(secret=("r1",)).replace(horizon=None, max_horizon=6), engine="ilp")
     assert plan.horizon == 4 and plan.cost == 6
-    with pytest.raises(EngineError, match="first_entries must be True, False or a band radius >= 1, got 0"):
-        ilp_mod.formulate(paper_problem(), first_entries=0)
     with pytest.raises(EngineError, match="visit_states must be an integer >= 0, got -1"):
         ilp_mod.formulate(paper_problem(), visit_states=-1)
     with pytest.raises(EngineError, match="twin_model must be one of"):
@@ -204,9 +200,9 @@ def test_general_formulas_agree_with_search_on_random_maps(problem):
         except InfeasibleError:
             costs.append(None)
     assert costs[0] == pytest.approx(costs[1])
-    # the first-entry variants and the plain entry counting: other relaxations, the same optimum
-    for first, states in ((True, 3), (1, 3), (False, 0), (False, 1)):
-        model = ilp_mod.formulate(problem, first_entries=first, visit_states=states)
+    # the plain entry counting and a single visit state: other relaxations, the same optimum
+    for states in (0, 1):
+        model = ilp_mod.formulate(problem, visit_states=states)
         res = get_backend("highs").solve(model.milp, SolverOptions())
         tight = res.objective if res.status == "optimal" and model.infeasible_reason is None else None
         assert tight == pytest.approx(costs[1])

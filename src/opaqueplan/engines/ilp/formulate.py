@@ -1,0 +1,111 @@
+"""The compact flow MILP of a problem, assembled from named builders.
+
+Each builder adds its columns and rows to one :class:`~.model.Assembly`,
+in this order (the order fixes the column and row numbering):
+
+1. :func:`~.flows.add_merged_flow`: the non-secret robots, one integer flow;
+2. :func:`~.twins.add_secret_robots`: each secret robot with its twin;
+3. :func:`~.task.add_task_rows`: the task over the real flows.
+
+A new kind of row (collisions, more twins per robot) is one more builder
+module and one more line here.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> model = formulate(paper_problem(secret=("r1",)))
+>>> model.milp.n_cols, model.milp.n_rows, model.twin_models
+(206, 101, {0: 'pair'})
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import EngineError
+from ...milp import MILP
+from ...problem import Problem
+from .codec import index_arcs, twin_columns
+from .flows import add_merged_flow
+from .model import Assembly, ILPModel
+from .network import Moves
+from .task import MAX_TRACKED, add_task_rows, final_cells, split_clauses, visit_groups
+from .twins import TWIN_MODELS, add_secret_robots
+
+
+def formulate(
+    problem: Problem, twin_model: str = "auto", visit_states: int = MAX_TRACKED,
+    pair_keep: dict[int, list[np.ndarray]] | None = None, same: ILPModel | None = None,
+) -> ILPModel:
+    """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
+
+    ``twin_model`` chooses how each secret robot is tied to its twin:
+    ``pair`` (one flow over observation-equivalent cell pairs), ``split``
+    (two flows synchronised per label) or ``auto`` (the one with fewer arcs).
+    ``visit_states`` (default 3) runs every real flow on (cell, covering
+    groups visited so far) nodes (a pair flow on (pair, groups the robot
+    visited) nodes), for up to that many covering groups with visit atoms:
+    a covering row then counts each unit of flow once, which closes most of
+    the LP gap of the visit atoms at up to ``2**visit_states`` times the
+    columns (fewer: only reachable states are kept). 0 counts entries into
+    the regions instead.
+    ``pair_keep`` gives secret robots (by index) the pair model restricted to
+    the arcs of a mask per layer (see :func:`~.guidance.pair_arc_bounds`);
+    ``same``, a model of the same problem, lends its pair sweeps (most of the
+    build time).
+    """
+    if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
+        raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
+    if twin_model not in TWIN_MODELS:
+        raise EngineError(f"engine ilp: twin_model must be one of {', '.join(TWIN_MODELS)}, got {twin_model!r}")
+    if problem.horizon is None:
+        raise EngineError("engine ilp: needs a fixed horizon")
+    covers, no_final, rest, trivially_false = split_clauses(problem)
+    asm = _assembly(problem, no_final, visit_groups(problem, covers, visit_states))
+    if trivially_false:
+        asm.fail("the task is the constant false")
+    add_merged_flow(asm)
+    add_secret_robots(asm, twin_model, pair_keep or {}, same)
+    add_task_rows(asm, covers, rest)
+    return _finish(asm, {"twin_model": twin_model, "visit_states": visit_states})
+
+
+def build(problem: Problem) -> MILP:
+    """The compact MILP of ``problem`` (for ``opaqueplan export``)."""
+    return formulate(problem).milp
+
+
+def _assembly(problem: Problem, no_final: list[str], tracked: list[frozenset[int]]) -> Assembly:
+    """An empty model: the network, the cells real robots may use and end in, the visit-state bits."""
+    n = problem.net.n_places
+    allowed = np.ones(n, dtype=bool)
+    allowed[list(problem.forbidden)] = False
+    final_ok = allowed.copy()
+    final_ok[list(final_cells(problem, no_final))] = False
+    bits = np.zeros(n, dtype=np.int64)
+    for g, cells in enumerate(tracked):
+        bits[list(cells)] |= 1 << g
+    secret = set(problem.secret_index)
+    merged = tuple(j for j in range(problem.n_robots) if j not in secret)
+    return Assembly(problem, Moves.of(problem), allowed, final_ok, tracked, bits, merged)
+
+
+def _finish(asm: Assembly, options: dict) -> ILPModel:
+    """The MILP and the maps decoding needs."""
+    arc_index = index_arcs(asm.flows)
+    milp = asm.b.build()
+    twin_cell, twin_trans = twin_columns(asm.flows, milp.n_cols)
+    return ILPModel(
+        milp=milp,
+        twin_cell=twin_cell,
+        twin_transition=twin_trans,
+        twin_models=asm.twin_models,
+        merged=asm.merged,
+        arc_index=arc_index,
+        indicators=asm.indicators,
+        infeasible_reason=asm.reason,
+        visit_bits=asm.bits if asm.tracked else None,
+        pairs=asm.pairs,
+        pair_arcs=asm.pair_arcs,
+        options=options,
+    )

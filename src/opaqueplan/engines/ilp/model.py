@@ -1,0 +1,131 @@
+"""What the builders of one model share, and what they leave behind.
+
+:class:`Assembly` is the model under construction: the problem, its
+network, the MILP builder and the flows so far. Each builder (flows,
+twins, task rows) adds columns and rows to it; :class:`ILPModel` is the
+result, with the maps that decoding and warm starts need.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...milp import MILP, MILPBuilder
+from ...problem import Problem
+from ...spec import Formula
+from .network import Moves
+
+MERGED = -1  # ColumnMap.robot of the merged flow of the non-secret robots
+# HiGHS's presolve probing can take most of the solve time on these flow models
+# and buys little: switch only that rule off (bit 15 of presolve_rule_off).
+HIGHS_PARAMS = {"presolve_rule_off": 32768}
+# With an optimal MIP start (from the exact search engine) primal heuristics cannot improve the
+# incumbent; HiGHS's sub-MIPs took half of the root time on the 20x20 benchmarks. Only the bound is left.
+HIGHS_PROVE_ONLY = {
+    "mip_heuristic_effort": 0.0, "mip_heuristic_run_rens": False, "mip_heuristic_run_rins": False,
+    "mip_heuristic_run_root_reduced_cost": False, "mip_heuristic_run_feasibility_jump": False,
+}
+
+
+@dataclass
+class Flow:
+    """One flow's columns: ``robot`` (index or MERGED), ``twin``, and per column its arc."""
+
+    key: tuple
+    robot: int
+    twin: bool
+    real: bool  # its arcs carry real robots (costed, counted by the task)
+    cols: list[np.ndarray] = field(default_factory=list)
+    substep: list[np.ndarray] = field(default_factory=list)
+    src: list[np.ndarray] = field(default_factory=list)
+    dst: list[np.ndarray] = field(default_factory=list)
+    trans: list[np.ndarray] = field(default_factory=list)
+    # pair flows only: the twin's side of each arc
+    tsrc: list[np.ndarray] = field(default_factory=list)
+    tdst: list[np.ndarray] = field(default_factory=list)
+    ttrans: list[np.ndarray] = field(default_factory=list)
+    # visit-state flows only: the set of tracked regions visited before / after each arc (a bit mask)
+    msrc: list[np.ndarray] = field(default_factory=list)
+    mdst: list[np.ndarray] = field(default_factory=list)
+    n_masks: int = 1
+
+    def cat(self, name: str) -> np.ndarray:
+        parts = getattr(self, name)
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+    def add_layer(self, cols: np.ndarray, s: int, src: np.ndarray, dst: np.ndarray, trans: np.ndarray,
+                  **sides: np.ndarray) -> None:
+        """Record the arcs of sub-step ``s`` (``sides``: tsrc/tdst/ttrans of a pair flow, msrc/mdst of states)."""
+        self.cols.append(cols)
+        self.substep.append(np.full(len(cols), s))
+        self.src.append(src)
+        self.dst.append(dst)
+        self.trans.append(trans)
+        for name, values in sides.items():
+            getattr(self, name).append(values)
+
+
+@dataclass(eq=False)
+class Assembly:
+    """The model under construction, shared by the builders.
+
+    ``allowed`` / ``final_ok``: the cells a real robot may be in / end in;
+    ``tracked``: the covering groups whose visits are flow states, ``bits``
+    per cell the mask of the tracked groups it belongs to.
+    """
+
+    problem: Problem
+    moves: Moves
+    allowed: np.ndarray
+    final_ok: np.ndarray
+    tracked: list[frozenset[int]]
+    bits: np.ndarray
+    merged: tuple[int, ...]
+    b: MILPBuilder = field(default_factory=MILPBuilder)
+    flows: list[Flow] = field(default_factory=list)
+    twin_models: dict[int, str] = field(default_factory=dict)
+    pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    pair_arcs: dict[int, int] = field(default_factory=dict)
+    indicators: list[tuple[int, Formula]] = field(default_factory=list)
+    reason: str | None = None  # why there is provably no plan (the first found)
+
+    @property
+    def h2(self) -> int:
+        return 2 * self.problem.horizon
+
+    @property
+    def n(self) -> int:
+        return self.moves.n
+
+    def fail(self, reason: str) -> None:
+        """Record a proof of infeasibility (the first one is kept)."""
+        self.reason = self.reason or reason
+
+
+@dataclass(frozen=True, eq=False)
+class ILPModel:
+    """The MILP plus what decoding and warm starts need beyond the column map.
+
+    ``twin_cell`` / ``twin_transition`` give, for the columns of a pair flow,
+    the twin's destination cell and transition (-1 elsewhere): a pair arc
+    moves a robot and its twin at once, which one ColumnMap row cannot say.
+    """
+
+    milp: MILP
+    twin_cell: np.ndarray
+    twin_transition: np.ndarray
+    twin_models: dict[int, str]
+    merged: tuple[int, ...]
+    arc_index: dict[tuple, int]
+    indicators: list[tuple[int, Formula]]
+    infeasible_reason: str | None = None
+    # visit states: per cell the bit mask of the tracked groups it belongs to (None: no visit states)
+    visit_bits: np.ndarray | None = None
+    # per secret robot, its useful (robot cell, twin cell) pairs per layer, and how many pair arcs join them
+    pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    pair_arcs: dict[int, int] = field(default_factory=dict)
+    # the formulate() arguments that built it (twin_model, visit_states)
+    options: dict = field(default_factory=dict)
