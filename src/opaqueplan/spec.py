@@ -42,6 +42,7 @@ from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 
 from .errors import SpecError
+from .files import shorten
 
 
 # -- AST ---------------------------------------------------------------------
@@ -152,70 +153,130 @@ def _tokenize(text: str) -> list[_Tok]:
     return toks
 
 
+#: Formulas nest at most this deep (operators inside operators); parentheses alone do not count.
+MAX_DEPTH = 200
+_PREC = {"->": 0, "|": 1, "&": 2, "!": 3}
+
+
+@dataclass
+class _Op:
+    text: str  # '(', '!', '&', '|' or '->'
+    tok: _Tok
+    arity: int = 1  # operands of an '&' or '|' chain, less one
+
+
 class _Parser:
+    """Operator precedence with explicit stacks: no recursion, so nesting depth costs no stack."""
+
     def __init__(self, text: str, regions: Collection[str] | None, robots: Collection[str] | None) -> None:
         self.text = text
         self.toks = _tokenize(text)
         self.i = 0
         self.regions = regions
         self.robots = robots
+        self.ops: list[_Op] = []
+        self.out: list[tuple[Formula, int]] = []  # operand and its depth
 
     def peek(self) -> _Tok:
         return self.toks[self.i]
 
     def error(self, what: str, tok: _Tok | None = None) -> SpecError:
         tok = tok or self.peek()
-        near = f"{tok.text!r}" if tok.kind != "end" else "the end"
-        return SpecError(f"task: {what} at position {tok.pos + 1} (found {near}) in {self.text!r}")
+        near = f"{shorten(tok.text)}" if tok.kind != "end" else "the end"
+        return SpecError(f"task: {what} at position {tok.pos + 1} (found {near}) in {shorten(self.text)}")
 
     def expect(self, text: str) -> None:
         tok = self.peek()
         if tok.kind != "op" or tok.text != text:
-            raise self.error(f"expected {text!r}")
+            raise self.error(f"expected {shorten(text)}")
         self.i += 1
 
     def parse(self) -> Formula:
         if self.peek().kind == "end":
             raise SpecError("task: the formula is empty")
-        f = self.implies()
-        if self.peek().kind != "end":
-            raise self.error("expected an operator or the end")
-        return f
+        while True:
+            self._operand()
+            tok = self.peek()
+            if tok.kind == "op" and tok.text in ("&", "|", "->"):
+                self.i += 1
+                self._binary(tok)
+                continue
+            if tok.kind == "op" and tok.text == ")" and any(op.text == "(" for op in self.ops):
+                self.i += 1
+                self._reduce_to_paren()
+                while self.peek().kind == "op" and self.peek().text == ")" and any(o.text == "(" for o in self.ops):
+                    self.i += 1
+                    self._reduce_to_paren()
+                tok = self.peek()
+                if tok.kind == "op" and tok.text in ("&", "|", "->"):
+                    self.i += 1
+                    self._binary(tok)
+                    continue
+            if tok.kind == "end" or not any(op.text == "(" for op in self.ops):
+                if tok.kind != "end":
+                    raise self.error("expected an operator or the end")
+                if any(op.text == "(" for op in self.ops):
+                    raise self.error("expected ')'")
+                while self.ops:
+                    self._reduce()
+                ((f, _),) = self.out
+                return f
+            raise self.error("expected ')'")
 
-    def implies(self) -> Formula:
-        left = self.disj()
-        if self.peek().text == "->" and self.peek().kind == "op":
-            self.i += 1
-            return Implies(left, self.implies())
-        return left
+    def _operand(self) -> None:
+        """Prefix operators and parentheses, then one atom."""
+        while True:
+            tok = self.peek()
+            if tok.kind == "op" and tok.text in ("!", "("):
+                self.ops.append(_Op(tok.text, tok))
+                self.i += 1
+                continue
+            self.out.append((self.atom(), 0))
+            return
 
-    def _chain(self, op: str, sub, node):
-        args = [sub()]
-        while self.peek().kind == "op" and self.peek().text == op:
-            self.i += 1
-            args.append(sub())
-        return args[0] if len(args) == 1 else node(tuple(args))
+    def _binary(self, tok: _Tok) -> None:
+        prec = _PREC[tok.text]
+        while self.ops and self.ops[-1].text != "(":
+            top = self.ops[-1]
+            if top.text == tok.text and tok.text in ("&", "|"):
+                top.arity += 1  # a & b & c is one conjunction of three
+                return
+            # '->' is right associative: an earlier '->' waits for its right side.
+            if _PREC[top.text] > prec or (_PREC[top.text] == prec and tok.text != "->"):
+                self._reduce()
+            else:
+                break
+        self.ops.append(_Op(tok.text, tok))
 
-    def disj(self) -> Formula:
-        return self._chain("|", self.conj, Or)
+    def _reduce_to_paren(self) -> None:
+        while self.ops[-1].text != "(":
+            self._reduce()
+        self.ops.pop()
 
-    def conj(self) -> Formula:
-        return self._chain("&", self.neg, And)
-
-    def neg(self) -> Formula:
-        tok = self.peek()
-        if tok.kind == "op" and tok.text == "!":
-            self.i += 1
-            return Not(self.neg())
-        return self.atom()
+    def _reduce(self) -> None:
+        op = self.ops.pop()
+        n = 1 if op.text == "!" else op.arity + 1
+        args = self.out[-n:]
+        del self.out[-n:]
+        depth = 1 + max(d for _, d in args)
+        if depth > MAX_DEPTH:
+            raise SpecError(
+                f"task: the formula nests operators more than {MAX_DEPTH} deep (at position {op.tok.pos + 1})"
+            )
+        nodes = tuple(f for f, _ in args)
+        node: Formula
+        if op.text == "!":
+            node = Not(nodes[0])
+        elif op.text == "&":
+            node = And(nodes)
+        elif op.text == "|":
+            node = Or(nodes)
+        else:
+            node = Implies(nodes[0], nodes[1])
+        self.out.append((node, depth))
 
     def atom(self) -> Formula:
         tok = self.peek()
-        if tok.kind == "op" and tok.text == "(":
-            self.i += 1
-            f = self.implies()
-            self.expect(")")
-            return f
         if tok.kind != "word":
             raise self.error("expected visit(R), final(R), true, false or '('")
         self.i += 1
