@@ -130,7 +130,7 @@ def test_console_script_runs_as_a_process(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "opaqueplan.cli", "solve", "missing.yaml"], capture_output=True, text=True, cwd=tmp_path
     )
-    assert r.returncode == 2 and r.stderr == "error: 'missing.yaml': no such scenario file\n"
+    assert r.returncode == 2 and r.stderr == "error: scenario: file not found: 'missing.yaml'\n"
 
 
 def test_net_prints_the_papers_label_sets(cli, write):

@@ -50,7 +50,18 @@ def test_movingai_errors(tmp_path):
         read_movingai_map(bad)
     short = tmp_path / "short.map"
     short.write_text("type octile\nheight 3\nwidth 2\nmap\n..\n..\n")
-    with pytest.raises(ScenarioError, match=r"fewer than 3 rows of 2 characters"):
+    with pytest.raises(ScenarioError, match=r"short.map' says height 3, but its body has 2 rows"):
+        read_movingai_map(short)
+    for body, pattern in [
+        ("..\n..\n..\n..\n", r"says height 3, but its body has 4 rows"),
+        ("..\n...\n..\n", r"says width 2, but row 1 of its body has 3 characters"),
+        (".\n..\n..\n", r"says width 2, but row 0 of its body has 1 characters"),
+    ]:
+        short.write_text("type octile\nheight 3\nwidth 2\nmap\n" + body)
+        with pytest.raises(ScenarioError, match=pattern):
+            read_movingai_map(short)
+    short.write_text("type octile\nheight 99999999999\nwidth 2\nmap\n..\n")
+    with pytest.raises(ScenarioError, match=r"bad height/width header"):
         read_movingai_map(short)
 
 

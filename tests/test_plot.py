@@ -155,7 +155,7 @@ def test_cli_refuses_to_overwrite_and_bad_names(tmp_path, cli, paper_yaml):
     r = cli("animate", sc, tmp_path / "none.json", "-o", tmp_path / "x.png")
     assert r.code == 2 and "--output" in r.err and "must end in .gif" in r.err
     r = cli("animate", sc, tmp_path / "none.json", "-o", tmp_path / "x.gif")
-    assert r.code == 2 and "no such plan file" in r.err
+    assert r.code == 2 and "plan: file not found" in r.err
     r = cli("plot", sc, "-o", sc.with_suffix(".png"), "--force")
     assert r.code == 0
     r = cli("solve", sc, "--plot", tmp_path / "nofolder" / "x.png")

@@ -109,9 +109,9 @@ def test_unreadable_files(tmp_path, cli):
     binary = tmp_path / "bin.yaml"
     binary.write_bytes(b"\xff\xfe\x00garbage")
     for path, pattern in [
-        (missing, r"no such scenario file"),
+        (missing, r"scenario: file not found: '.*nope.yaml'"),
         (tmp_path, r"is a folder"),
-        (binary, r"cannot read the scenario file \(not UTF-8 text\)"),
+        (binary, r"bin.yaml' is not UTF-8 text \(byte 1\)"),
     ]:
         r = cli("solve", path)
         assert r.code == 2

@@ -6,11 +6,19 @@ user sees one line and never a traceback.
 
 from __future__ import annotations
 
+#: An error message is cut to this many characters: it names what is wrong, it does not echo the input.
+MAX_MESSAGE = 1000
+
 
 class OpaqueplanError(Exception):
-    """Base class of every error raised by opaqueplan."""
+    """Base class of every error raised by opaqueplan; the message is cut to :data:`MAX_MESSAGE` characters."""
 
     exit_code = 2
+
+    def __init__(self, message: str = "", *args: object) -> None:
+        if isinstance(message, str) and len(message) > MAX_MESSAGE:
+            message = message[: MAX_MESSAGE - 24] + f"... ({len(message)} characters)"
+        super().__init__(message, *args)
 
 
 class ScenarioError(OpaqueplanError):

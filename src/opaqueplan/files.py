@@ -15,8 +15,10 @@ Examples
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -44,14 +46,161 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
-def read_bytes(path: Path, key: str, what: str = "file") -> bytes:
-    """The bytes of an input file; a missing or unreadable one is a one-line error naming ``key``."""
+#: Input files larger than this are refused (bytes); ``OPAQUEPLAN_MAX_FILE_SIZE`` raises it.
+DEFAULT_MAX_FILE_SIZE = 256 * 2**20
+
+
+def max_file_size() -> int:
+    """The input-file size limit in bytes: ``OPAQUEPLAN_MAX_FILE_SIZE`` (bytes, or with K, M, G) or 256 MiB."""
     from .errors import ScenarioError
 
+    text = os.environ.get("OPAQUEPLAN_MAX_FILE_SIZE", "").strip()
+    if not text:
+        return DEFAULT_MAX_FILE_SIZE
+    scale = {"K": 2**10, "M": 2**20, "G": 2**30}.get(text[-1:].upper(), 1)
+    digits = text[:-1] if scale > 1 else text
+    if not digits.isdigit() or len(digits) > 15 or int(digits) < 1:
+        raise ScenarioError(f"OPAQUEPLAN_MAX_FILE_SIZE: must be a positive size such as 512M, got {shorten(text)}")
+    return int(digits) * scale
+
+
+def _size_text(n: float) -> str:
+    for unit in ("bytes", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} GiB"  # pragma: no cover
+
+
+def read_bytes(path: Path, key: str, what: str = "file") -> bytes:
+    """The bytes of an input file, read once and bounded.
+
+    A missing or unreadable file, a folder, a FIFO or device (which may never
+    end), or a file over :func:`max_file_size` is a one-line
+    :class:`~opaqueplan.errors.ScenarioError` naming ``key`` and the file.
+    """
+    from .errors import ScenarioError
+
+    limit = max_file_size()
+    name = shorten(str(path))
+    label = "" if what == "file" else f"{what} "
     try:
-        return path.read_bytes()
+        # O_NONBLOCK: opening a FIFO must not wait for a writer; a regular file ignores it.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
-        raise ScenarioError(f"{key}: {what} not found: {str(path)!r}") from None
+        raise ScenarioError(f"{key}: {what} not found: {name}") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{key}: {name} is a folder, not a {what}") from None
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"{key}: cannot read {label}{name}: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise ScenarioError(f"{key}: {name} is a folder, not a {what}")
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a FIFO" if stat.S_ISFIFO(st.st_mode) else "a device" if _is_device(st) else "not a regular file"
+            raise ScenarioError(f"{key}: {name} is {kind}, not a regular {what}; input files must be regular files")
+        if st.st_size > limit:
+            raise ScenarioError(
+                f"{key}: {name} is {_size_text(st.st_size)}, over the {_size_text(limit)} input limit "
+                "(raise OPAQUEPLAN_MAX_FILE_SIZE to read it)"
+            )
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(limit + 1)  # a file that grows while read stays bounded too
     except OSError as exc:
-        label = "" if what == "file" else f"{what} "
-        raise ScenarioError(f"{key}: cannot read {label}{str(path)!r}: {exc.strerror or exc}") from None
+        raise ScenarioError(f"{key}: cannot read {label}{name}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise ScenarioError(
+            f"{key}: {name} grew past the {_size_text(limit)} input limit while read "
+            "(raise OPAQUEPLAN_MAX_FILE_SIZE to read it)"
+        )
+    return data
+
+
+def read_text(path: Path, key: str, what: str = "file") -> str:
+    """An input file as UTF-8 text, bounded as :func:`read_bytes`; other bytes are a one-line error."""
+    from .errors import ScenarioError
+
+    data = read_bytes(path, key, what)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{key}: {shorten(str(path))} is not UTF-8 text (byte {exc.start + 1})") from None
+
+
+def _is_device(st: os.stat_result) -> bool:
+    return stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+
+
+#: Values quoted in error messages are cut to this many characters.
+QUOTE_LIMIT = 80
+
+
+def shorten(value: object, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, so an error stays one short line.
+
+    Huge nested values (an expanded YAML alias bomb) are never fully rendered.
+
+    >>> shorten("x" * 200, 20)
+    "'xxxxxxxxxxxxxxxxx...' (200 characters)"
+    >>> shorten([1, 2])
+    '[1, 2]'
+    """
+    if isinstance(value, str):
+        if len(value) <= limit:
+            return repr(value)
+        return f"{value[: max(limit - 3, 1)]!r}"[:-1] + "...' " + f"({len(value)} characters)"
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 3.3 * limit:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"  # repr may refuse it
+    nested = isinstance(value, (list, tuple, dict, set, frozenset))
+    text = _bounded_repr(value, limit + 1) if nested else repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _bounded_repr(value: object, budget: int) -> str:
+    """repr of nested lists and dicts, stopping once ``budget`` characters are produced (iterative)."""
+    out: list[str] = []
+    size = 0
+    stack: list[object] = [value]
+    while stack and size < budget:
+        item = stack.pop()
+        if isinstance(item, _Text):
+            piece = item.text
+        elif isinstance(item, dict):
+            parts: list[object] = [_Text("{")]
+            for i, (k, v) in enumerate(item.items()):
+                parts += [_Text(", ")] if i else []
+                parts += [k, _Text(": "), v]
+                if i > budget:
+                    break
+            parts.append(_Text("}"))
+            stack.extend(reversed(parts))
+            continue
+        elif isinstance(item, (list, tuple, set, frozenset)):
+            if isinstance(item, (set, frozenset)) and not item:
+                stack.append(_Text(f"{type(item).__name__}()"))
+                continue
+            opening, closing = {list: "[]", tuple: "()"}.get(type(item), "{}")
+            closing = ",)" if isinstance(item, tuple) and len(item) == 1 else closing
+            parts = [_Text(opening)]
+            for i, v in enumerate(item):
+                parts += [_Text(", ")] if i else []
+                parts.append(v)
+                if i > budget:
+                    break
+            parts.append(_Text(closing))
+            stack.extend(reversed(parts))
+            continue
+        else:
+            piece = shorten(item, budget)
+        out.append(piece)
+        size += len(piece)
+    return "".join(out)
+
+
+@dataclass(frozen=True)
+class _Text:
+    text: str

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import ScenarioError
-from .files import read_bytes
+from .files import read_bytes, shorten
 from .workspace import Workspace
 
 FREE_CHARS = frozenset(".G")
@@ -34,14 +34,25 @@ def read_movingai_map(path: str | Path, key: str = "workspace.map") -> Workspace
         if len(parts) == 2:
             header[parts[0]] = parts[1]
     if body_start is None or "height" not in header or "width" not in header:
-        raise ScenarioError(f"{key}: {str(path)!r} is not a MovingAI map (no 'height', 'width', 'map' header)")
-    try:
-        height, width = int(header["height"]), int(header["width"])
-    except ValueError:
-        raise ScenarioError(f"{key}: {str(path)!r} has a bad height/width header") from None
-    rows = lines[body_start : body_start + height]
-    if len(rows) < height or any(len(r.rstrip("\r\n")) < width for r in rows):
-        raise ScenarioError(f"{key}: {str(path)!r} has fewer than {height} rows of {width} characters")
+        raise ScenarioError(f"{key}: {shorten(str(path))} is not a MovingAI map (no 'height', 'width', 'map' header)")
+    name = shorten(str(path))
+    h_text, w_text = header["height"], header["width"]
+    if not (h_text.isdigit() and w_text.isdigit() and len(h_text) < 10 and len(w_text) < 10):
+        raise ScenarioError(f"{key}: {name} has a bad height/width header ({shorten(h_text)} x {shorten(w_text)})")
+    height, width = int(h_text), int(w_text)
+    if height < 1 or width < 1:
+        raise ScenarioError(f"{key}: {name} has a bad height/width header ({height} x {width})")
+    body = lines[body_start:]
+    while body and not body[-1].strip():  # blank lines at the end are harmless
+        body.pop()
+    if len(body) != height:
+        raise ScenarioError(f"{key}: {name} says height {height}, but its body has {len(body)} rows")
+    for y, row in enumerate(body):
+        if len(row.rstrip()) != width:
+            raise ScenarioError(
+                f"{key}: {name} says width {width}, but row {y} of its body has {len(row.rstrip())} characters"
+            )
+    rows = body
     free = [[ch in FREE_CHARS for ch in row[:width]] for row in rows]
     ws = Workspace.from_free_mask(free)
     ws.metadata["source"] = str(path)
@@ -84,10 +95,10 @@ def read_movingai_agents(
             goal = (int(parts[6]), int(parts[7]))
             dims = (int(parts[2]), int(parts[3]))
         except ValueError:
-            raise ScenarioError(f"{key}: {str(path)!r} has a bad line: {line.strip()!r}") from None
+            raise ScenarioError(f"{key}: {shorten(str(path))} has a bad line: {shorten(line.strip())}") from None
         if size is not None and dims != size:
             raise ScenarioError(
-                f"{key}: {str(path)!r} is for a {dims[0]}x{dims[1]} map ({parts[1]}), "
+                f"{key}: {shorten(str(path))} is for a {dims[0]}x{dims[1]} map ({parts[1]}), "
                 f"the workspace is {size[0]}x{size[1]}"
             )
         if xy not in starts:
@@ -95,4 +106,4 @@ def read_movingai_agents(
             agents.append((xy, goal))
         if len(agents) == count:
             return agents
-    raise ScenarioError(f"{key}: {str(path)!r} has only {len(agents)} distinct start cells, {count} asked")
+    raise ScenarioError(f"{key}: {shorten(str(path))} has only {len(agents)} distinct start cells, {count} asked")

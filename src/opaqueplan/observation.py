@@ -22,6 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from .errors import ScenarioError
+from .files import shorten
 from .workspace import Workspace
 
 KINDS = ("column", "row", "cell", "none", "zones", "per_cell", "per_transition")
@@ -50,7 +51,7 @@ class ObservationModel:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ScenarioError(
-                f"observation.labels: unknown label model {self.kind!r} (use one of {', '.join(KINDS)})"
+                f"observation.labels: unknown label model {shorten(self.kind)} (use one of {', '.join(KINDS)})"
             )
 
     def label(self, ws: Workspace, a: int, b: int) -> str | None:
@@ -62,7 +63,8 @@ class ObservationModel:
             xy = ws.xy(b)
             if xy is None:
                 raise ScenarioError(
-                    f"observation.labels: {kind!r} labels need cell coordinates, and this graph workspace has none"
+                    f"observation.labels: {shorten(kind)} labels need cell coordinates, "
+                    "and this graph workspace has none"
                 )
             return f"e{(xy[0] if kind == 'column' else xy[1]) + 1}"
         if kind == "cell":

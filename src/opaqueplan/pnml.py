@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
-from .files import read_bytes
+from .files import read_bytes, shorten
 from .observation import natural_key
 from .petrinet import LabeledPetriNet
 
@@ -101,8 +101,7 @@ def to_pnml(net: LabeledPetriNet, problem: Any = None, net_id: str | None = None
     if problem is not None:
         robots = ET.SubElement(tool, "robots")
         for r, s in zip(problem.robots, problem.starts):
-            ET.SubElement(robots, "robot", name=r, place=ids[s],
-                          secret="true" if r in problem.secret else "false")
+            ET.SubElement(robots, "robot", name=r, place=ids[s], secret="true" if r in problem.secret else "false")
         ET.SubElement(tool, "security", hide=problem.hide)
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -154,7 +153,7 @@ class PnmlNet:
             ins, outs = np.flatnonzero(pre[:, j]), np.flatnonzero(post[:, j])
             if len(ins) != 1 or len(outs) != 1 or pre[ins[0], j] != 1 or post[outs[0], j] != 1:
                 raise ScenarioError(
-                    f"pnml: transition {tname!r} does not move one token from one place to another; "
+                    f"pnml: transition {shorten(tname)} does not move one token from one place to another; "
                     "only state-machine nets describe robot moves"
                 )
             src.append(int(ins[0]))
@@ -198,9 +197,9 @@ def _int(value: str | None, what: str, default: int) -> int:
     try:
         n = int(value)
     except ValueError:
-        raise ScenarioError(f"pnml: {what} must be a whole number, got {value!r}") from None
+        raise ScenarioError(f"pnml: {what} must be a whole number, got {shorten(value)}") from None
     if n < 0:
-        raise ScenarioError(f"pnml: {what} must not be negative, got {value!r}")
+        raise ScenarioError(f"pnml: {what} must not be negative, got {shorten(value)}")
     return n
 
 
@@ -214,16 +213,16 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
         data = source.encode("utf-8") if isinstance(source, str) else source
         where = "document"
     if b"<!DOCTYPE" in data[:4096].upper() or b"<!ENTITY" in data.upper():
-        raise ScenarioError(f"pnml: {where!r} has a DOCTYPE or ENTITY declaration; PNML needs none")
+        raise ScenarioError(f"pnml: {shorten(where)} has a DOCTYPE or ENTITY declaration; PNML needs none")
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
-        raise ScenarioError(f"pnml: {where!r} is not well-formed XML ({exc})") from None
+        raise ScenarioError(f"pnml: {shorten(where)} is not well-formed XML ({exc})") from None
     if _local(root.tag) != "pnml":
-        raise ScenarioError(f"pnml: {where!r} is not PNML (root element <{_local(root.tag)}>)")
+        raise ScenarioError(f"pnml: {shorten(where)} is not PNML (root element <{_local(root.tag)}>)")
     el_net = _child(root, "net")
     if el_net is None:
-        raise ScenarioError(f"pnml: {where!r} has no <net>")
+        raise ScenarioError(f"pnml: {shorten(where)} has no <net>")
     net = PnmlNet(id=el_net.get("id", ""), type=el_net.get("type", ""), places=[], transitions=[], arcs=[])
     arcs: list[ET.Element] = []
     for el in el_net.iter():  # places, transitions and arcs may sit on any (nested) page
@@ -232,7 +231,7 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
             continue
         ident = el.get("id")
         if not ident:
-            raise ScenarioError(f"pnml: a <{kind}> in {where!r} has no id")
+            raise ScenarioError(f"pnml: a <{kind}> in {shorten(where)} has no id")
         if kind == "arc":
             arcs.append(el)
             continue
@@ -247,7 +246,7 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
                 net.positions[ident] = (float(pos.get("x", "0")), float(pos.get("y", "0")))
         if kind == "place":
             net.places.append(ident)
-            m = _int(_child_text(el, "initialMarking"), f"initialMarking of place {ident!r}", 0)
+            m = _int(_child_text(el, "initialMarking"), f"initialMarking of place {shorten(ident)}", 0)
             if m:
                 net.marking[ident] = m
         else:
@@ -262,21 +261,24 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
                         try:
                             net.weights[ident] = float(w.text or "")
                         except ValueError:
-                            raise ScenarioError(f"pnml: weight of transition {ident!r} is not a number") from None
+                            raise ScenarioError(
+                                f"pnml: weight of transition {shorten(ident)} is not a number"
+                            ) from None
     for dup in (net.places, net.transitions):
         seen: set[str] = set()
         for x in dup:
             if x in seen:
-                raise ScenarioError(f"pnml: id {x!r} is used twice in {where!r}")
+                raise ScenarioError(f"pnml: id {shorten(x)} is used twice in {shorten(where)}")
             seen.add(x)
     places, transitions = set(net.places), set(net.transitions)
     for arc in arcs:
         s, d = arc.get("source"), arc.get("target")
         if not ((s in places and d in transitions) or (s in transitions and d in places)):
             raise ScenarioError(
-                f"pnml: arc {arc.get('id')!r} must join a place and a transition, got {s!r} -> {d!r}"
+                f"pnml: arc {shorten(arc.get('id'))} must join a place and a transition, "
+                f"got {shorten(s)} -> {shorten(d)}"
             )
-        w = _int(_child_text(arc, "inscription"), f"inscription of arc {arc.get('id')!r}", 1)
+        w = _int(_child_text(arc, "inscription"), f"inscription of arc {shorten(arc.get('id'))}", 1)
         net.arcs.append((s, d, w))  # type: ignore[arg-type]
     for tool in el_net:
         if _local(tool.tag) == "toolspecific" and tool.get("tool") == TOOL:

@@ -13,6 +13,7 @@ with :meth:`Problem.create`:
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -21,12 +22,15 @@ from types import MappingProxyType
 import numpy as np
 
 from .errors import ScenarioError
+from .files import shorten
 from .observation import ObservationModel
 from .petrinet import LabeledPetriNet
 from .spec import Atom, Formula, Fragment, Not, atoms, conjuncts, paper_fragment, parse
 from .workspace import Workspace
 
 HIDE_MODES = ("final", "initial")
+#: No horizon is larger: a plan keeps 2h + 1 markings per robot, and the size checks need a bound.
+MAX_HORIZON = 10_000
 #: The kinds of conflict between two robots (see docs/semantics.md).
 CONFLICTS = ("vertex", "swap", "follow")
 #: ``collisions: avoid`` is vertex and swap conflicts, as in MAPF.
@@ -53,15 +57,17 @@ def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:
             if kind not in CONFLICTS:
                 raise ScenarioError(f"{key}.{kind}: unknown kind of conflict (use {', '.join(CONFLICTS)})")
             if not isinstance(on, bool):
-                raise ScenarioError(f"{key}.{kind}: must be true or false, got {on!r}")
+                raise ScenarioError(f"{key}.{kind}: must be true or false, got {shorten(on)}")
             (out.add if on else out.discard)(kind)
         return frozenset(out)
     if isinstance(value, (set, frozenset, tuple, list)) and all(isinstance(v, str) for v in value):
         bad = [v for v in value if v not in CONFLICTS]
         if bad:
-            raise ScenarioError(f"{key}: unknown kind of conflict {bad[0]!r} (use {', '.join(CONFLICTS)})")
+            raise ScenarioError(f"{key}: unknown kind of conflict {shorten(bad[0])} (use {', '.join(CONFLICTS)})")
         return frozenset(value)
-    raise ScenarioError(f"{key}: use avoid, ignore or {{vertex: true, swap: true, follow: false}}, got {value!r}")
+    raise ScenarioError(
+        f"{key}: use avoid, ignore or {{vertex: true, swap: true, follow: false}}, got {shorten(value)}"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,29 +126,35 @@ class Problem:
         formula = parse(task, regions=regs, robots=names) if isinstance(task, str) else task
         for a in atoms(formula):
             if a.region not in regs:
-                raise ScenarioError(f"task: unknown region {a.region!r}")
+                raise ScenarioError(f"task: unknown region {shorten(a.region)}")
             if a.robot is not None and a.robot not in names:
-                raise ScenarioError(f"task: unknown robot {a.robot!r} in {a} (robots: {', '.join(names)})")
+                raise ScenarioError(f"task: unknown robot {shorten(a.robot)} in {a} (robots: {', '.join(names)})")
         kinds = read_collisions(collisions)
         if "vertex" in kinds:
             _one_robot_per_cell(workspace, names, starts, formula, regs)
         for s in secret:
             if s not in names:
-                raise ScenarioError(f"security.secret: no robot named {s!r} (robots: {', '.join(names)})")
+                raise ScenarioError(f"security.secret: no robot named {shorten(s)} (robots: {', '.join(names)})")
         if len(set(secret)) != len(secret):
-            raise ScenarioError(f"security.secret: a robot is listed twice in {list(secret)!r}")
+            raise ScenarioError(f"security.secret: a robot is listed twice in {shorten(list(secret))}")
         if hide not in HIDE_MODES:
-            raise ScenarioError(f"security.hide: unknown mode {hide!r} (use final or initial)")
-        if horizon is not None and (isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1):
-            raise ScenarioError(f"horizon: must be a positive integer or 'auto', got {horizon!r}")
+            raise ScenarioError(f"security.hide: unknown mode {shorten(hide)} (use final or initial)")
+        for what, h in (("horizon", horizon), ("max_horizon", max_horizon)):
+            if h is not None and (isinstance(h, bool) or not isinstance(h, int) or h < 1):
+                raise ScenarioError(f"{what}: must be a positive integer or 'auto', got {shorten(h)}")
+            if h is not None and h > MAX_HORIZON:
+                raise ScenarioError(
+                    f"{what}: {shorten(h)} is over the largest horizon, {MAX_HORIZON} "
+                    "(2h + 1 markings per robot are kept)"
+                )
         net = LabeledPetriNet.build(workspace, observation)
         w = np.ones(net.n_transitions)
         for key, value in (weights or {}).items():
             t = net.transition_index.get(key)
             if t is None:
-                raise ScenarioError(f"weights: unknown transition {key!r}")
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
-                raise ScenarioError(f"weights.{key}: must be a non-negative number, got {value!r}")
+                raise ScenarioError(f"weights: unknown transition {shorten(key)}")
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0 <= value < math.inf:
+                raise ScenarioError(f"weights.{key}: must be a finite non-negative number, got {shorten(value)}")
             w[t] = float(value)
         w.setflags(write=False)
         return cls(

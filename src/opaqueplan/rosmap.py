@@ -1,11 +1,11 @@
 """ROS ``map_server`` maps: a YAML file and its image, coarsened to grid cells.
 
-The YAML (read with ``yaml.safe_load`` only) gives ``image`` (relative to the
-YAML's folder), ``resolution`` (metres per pixel), ``origin`` ``[x, y, yaw]``
-(the pose of the lower-left pixel; yaw is ignored, as most ROS consumers
-do), ``negate``, ``occupied_thresh``, ``free_thresh`` and an optional ``mode``
-(``trinary``, ``scale`` or ``raw``). Other keys are ignored, as map_server
-ignores them.
+The YAML (read as ``yaml.safe_load`` does, see :mod:`opaqueplan.yamlfile`)
+gives ``image`` (relative to the YAML's folder), ``resolution`` (metres per
+pixel), ``origin`` ``[x, y, yaw]`` (the pose of the lower-left pixel; yaw
+is ignored, as most ROS consumers do), ``negate``, ``occupied_thresh``,
+``free_thresh`` and an optional ``mode`` (``trinary``, ``scale`` or
+``raw``). Other keys are ignored, as map_server ignores them.
 
 A pixel of shade ``v`` (0..maxval) has occupancy ``p = 1 - v/maxval``
 (``v/maxval`` with ``negate``). In ``trinary`` and ``scale`` mode it is
@@ -36,17 +36,19 @@ Examples
 
 from __future__ import annotations
 
+import io
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .errors import ScenarioError
-from .files import read_bytes
+from .files import read_bytes, read_text, shorten
 from .workspace import Workspace
+from .yamlfile import load_yaml
 
 MODES = ("trinary", "scale", "raw")
 MAP_SAVER_UNKNOWN = 205  # the shade map_saver writes for unknown space in trinary mode
@@ -100,7 +102,7 @@ def _pgm_tokens(data: bytes, count: int, key: str, name: str) -> tuple[list[byte
                 i += 1
             continue
         if i >= n:
-            raise ScenarioError(f"{key}: {name!r} is a truncated PGM image (header ends early)")
+            raise ScenarioError(f"{key}: {shorten(name)} is a truncated PGM image (header ends early)")
         j = i
         while j < n and not data[j : j + 1].isspace() and data[j : j + 1] != b"#":
             j += 1
@@ -109,66 +111,74 @@ def _pgm_tokens(data: bytes, count: int, key: str, name: str) -> tuple[list[byte
     return tokens, i
 
 
-def read_pgm(path: str | Path, key: str = "workspace.ros_map") -> tuple[np.ndarray, int]:
+def read_pgm(path: str | Path, key: str = "workspace.ros_map", data: bytes | None = None) -> tuple[np.ndarray, int]:
     """Pixels (rows top-down) and maxval of a binary (P5) or ASCII (P2) PGM image.
 
     maxval may exceed 255 (16-bit samples, big-endian as the format says).
     """
     path = Path(path)
     name = str(path)
-    data = read_bytes(path, key, "image")
+    if data is None:
+        data = read_bytes(path, key, "image")
     magic = data[:2]
     if magic not in (b"P5", b"P2"):
-        raise ScenarioError(f"{key}: {name!r} is not a PGM image (starts with {data[:2]!r}, expected P5 or P2)")
+        raise ScenarioError(
+            f"{key}: {shorten(name)} is not a PGM image (starts with {shorten(data[:2])}, expected P5 or P2)"
+        )
     (_, w, h, mv), pos = _pgm_tokens(data, 4, key, name)
     try:
         width, height, maxval = int(w), int(h), int(mv)
     except ValueError:
-        raise ScenarioError(f"{key}: {name!r} has a bad PGM header ({w!r} {h!r} {mv!r})") from None
+        raise ScenarioError(
+            f"{key}: {shorten(name)} has a bad PGM header ({shorten(w)} {shorten(h)} {shorten(mv)})"
+        ) from None
     if width < 1 or height < 1 or not 1 <= maxval <= 65535:
-        raise ScenarioError(f"{key}: {name!r} has a bad PGM header (size {width}x{height}, maxval {maxval})")
+        raise ScenarioError(f"{key}: {shorten(name)} has a bad PGM header (size {width}x{height}, maxval {maxval})")
     count = width * height
     if magic == b"P5":
         body = data[pos + 1 :]  # exactly one whitespace character ends the header
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype("u1")
         if len(body) < count * dtype.itemsize:
             raise ScenarioError(
-                f"{key}: {name!r} is a truncated PGM image ({len(body) // dtype.itemsize} of {count} pixels)"
+                f"{key}: {shorten(name)} is a truncated PGM image ({len(body) // dtype.itemsize} of {count} pixels)"
             )
         pixels = np.frombuffer(body, dtype=dtype, count=count).astype(np.int64)
     else:
         words = data[pos:].split()
         if len(words) < count:
-            raise ScenarioError(f"{key}: {name!r} is a truncated PGM image ({len(words)} of {count} pixels)")
+            raise ScenarioError(f"{key}: {shorten(name)} is a truncated PGM image ({len(words)} of {count} pixels)")
         try:
             pixels = np.array([int(v) for v in words[:count]], dtype=np.int64)
         except ValueError:
-            raise ScenarioError(f"{key}: {name!r} has a non-numeric pixel value") from None
+            raise ScenarioError(f"{key}: {shorten(name)} has a non-numeric pixel value") from None
     if pixels.size and int(pixels.max()) > maxval:
-        raise ScenarioError(f"{key}: {name!r} has a pixel value {int(pixels.max())} above maxval {maxval}")
+        raise ScenarioError(f"{key}: {shorten(name)} has a pixel value {int(pixels.max())} above maxval {maxval}")
     return pixels.reshape(height, width), maxval
 
 
-def _read_other_image(path: Path, key: str) -> tuple[np.ndarray, int, np.ndarray | None]:
+def _read_other_image(path: Path, key: str, data: bytes) -> tuple[np.ndarray, int, np.ndarray | None]:
     """PNG, BMP, ... through pillow: grey shades (RGB averaged, as map_server does) and alpha."""
     try:
         from PIL import Image
     except ImportError:
         raise ScenarioError(
-            f"{key}: reading {str(path)!r} needs pillow (pip install 'opaqueplan[plot]'), or convert it to PGM"
+            f"{key}: reading {shorten(str(path))} needs pillow (pip install 'opaqueplan[plot]'), or convert it to PGM"
         ) from None
     try:
-        with Image.open(path) as img:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            img = Image.open(io.BytesIO(data))
+        with img:
             img.load()
             alpha = np.asarray(img.getchannel("A"), dtype=np.int64) if "A" in img.getbands() else None
             if img.mode in ("I;16", "I;16B", "I"):
                 arr = np.asarray(img, dtype=np.int64)
                 return arr, int(arr.max()) if arr.size and arr.max() > 255 else 255, alpha
             rgb = np.asarray(img.convert("RGB"), dtype=np.int64)
-    except FileNotFoundError:
-        raise ScenarioError(f"{key}: image not found: {str(path)!r}") from None
-    except OSError as exc:
-        raise ScenarioError(f"{key}: cannot read image {str(path)!r}: {exc}") from None
+    except (Image.DecompressionBombWarning, Image.DecompressionBombError):
+        raise ScenarioError(f"{key}: {shorten(str(path))} has too many pixels to be a map image") from None
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"{key}: cannot read image {shorten(str(path))}: {shorten(str(exc))[1:-1]}") from None
     return rgb.mean(axis=2).round().astype(np.int64), 255, alpha
 
 
@@ -178,48 +188,43 @@ def _read_other_image(path: Path, key: str) -> tuple[np.ndarray, int, np.ndarray
 def _number(meta: dict, name: str, key: str, default: float | None = None) -> float:
     value = meta.get(name, default)
     if value is None:
-        raise ScenarioError(f"{key}: the map YAML has no {name!r}")
+        raise ScenarioError(f"{key}: the map YAML has no {shorten(name)}")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{key}: {name} must be a number, got {value!r}")
+        raise ScenarioError(f"{key}: {name} must be a number, got {shorten(value)}")
     return float(value)
 
 
 def read_ros_yaml(path: str | Path, key: str = "workspace.ros_map") -> dict[str, Any]:
     """The map_server YAML with defaults filled in and values checked."""
     path = Path(path)
-    try:
-        text = read_bytes(path, key).decode("utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{key}: cannot read {str(path)!r}: not UTF-8 text") from None
-    try:
-        meta = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{key}: {str(path)!r} is not valid plain YAML: {getattr(exc, 'problem', exc)}") from None
+    meta = load_yaml(read_text(path, key), f"{key}: {shorten(str(path))}")
     if not isinstance(meta, dict):
-        raise ScenarioError(f"{key}: {str(path)!r} is not a map_server YAML (expected a mapping)")
+        raise ScenarioError(f"{key}: {shorten(str(path))} is not a map_server YAML (expected a mapping)")
     image = meta.get("image")
     if not isinstance(image, str) or not image:
-        raise ScenarioError(f"{key}: the map YAML has no 'image' (got {image!r})")
+        raise ScenarioError(f"{key}: the map YAML has no 'image' (got {shorten(image)})")
     resolution = _number(meta, "resolution", key)
     if resolution <= 0:
-        raise ScenarioError(f"{key}: resolution must be positive, got {meta['resolution']!r}")
+        raise ScenarioError(f"{key}: resolution must be positive, got {shorten(meta['resolution'])}")
     origin = meta.get("origin", [0.0, 0.0, 0.0])
     if (
         not isinstance(origin, list)
         or len(origin) not in (2, 3)
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)
     ):
-        raise ScenarioError(f"{key}: origin must be [x, y, yaw], got {origin!r}")
+        raise ScenarioError(f"{key}: origin must be [x, y, yaw], got {shorten(origin)}")
     negate = meta.get("negate", 0)
     if negate not in (0, 1, True, False):
-        raise ScenarioError(f"{key}: negate must be 0 or 1, got {negate!r}")
+        raise ScenarioError(f"{key}: negate must be 0 or 1, got {shorten(negate)}")
     mode = meta.get("mode", "trinary")
     if mode not in MODES:
-        raise ScenarioError(f"{key}: mode must be one of {', '.join(MODES)}, got {mode!r}")
+        raise ScenarioError(f"{key}: mode must be one of {', '.join(MODES)}, got {shorten(mode)}")
     occ = _number(meta, "occupied_thresh", key, 0.65)
     free = _number(meta, "free_thresh", key, 0.25)
     if not 0 <= free <= occ <= 1:
-        raise ScenarioError(f"{key}: need 0 <= free_thresh <= occupied_thresh <= 1, got {free!r} and {occ!r}")
+        raise ScenarioError(
+            f"{key}: need 0 <= free_thresh <= occupied_thresh <= 1, got {shorten(free)} and {shorten(occ)}"
+        )
     return {
         "image": path.parent / image,
         "resolution": resolution,
@@ -275,40 +280,44 @@ def read_ros_map(
     meta = read_ros_yaml(path, key)
     image: Path = meta["image"]
     if not image.exists():
-        raise ScenarioError(f"{key}: image not found: {str(image)!r} (named by 'image' in {str(path)!r})")
+        raise ScenarioError(f"{key}: image not found: {shorten(str(image))} (named by 'image' in {shorten(str(path))})")
     alpha = None
-    with image.open("rb") as f:
-        magic = f.read(2)
-    if image.suffix.lower() in (".pgm", ".pnm") or magic in (b"P5", b"P2"):
-        pixels, maxval = read_pgm(image, key)
+    data = read_bytes(image, key, "image")  # read once, bounded; the decoders get the bytes
+    if image.suffix.lower() in (".pgm", ".pnm") or data[:2] in (b"P5", b"P2"):
+        pixels, maxval = read_pgm(image, key, data)
     else:
-        pixels, maxval, alpha = _read_other_image(image, key)
+        pixels, maxval, alpha = _read_other_image(image, key, data)
     res = meta["resolution"]
     if cell_size is None:
         k = 1
     else:
         if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float)) or not cell_size > 0:
-            raise ScenarioError(f"workspace.cell_size: must be a positive number of metres, got {cell_size!r}")
+            raise ScenarioError(f"workspace.cell_size: must be a positive number of metres, got {shorten(cell_size)}")
         k = round(cell_size / res)
         if k < 1:
             raise ScenarioError(
-                f"workspace.cell_size: {cell_size!r} m is smaller than one pixel ({res:g} m) of {str(path)!r}"
+                f"workspace.cell_size: {shorten(cell_size)} m is smaller than one pixel "
+                f"({res:g} m) of {shorten(str(path))}"
             )
         if abs(k * res - cell_size) > 1e-6 * cell_size:
             # Cells are whole pixels; silently rounding 0.12 m to 0.10 m would move every boundary.
             lo, hi = max(1, math.floor(cell_size / res)), math.ceil(cell_size / res)
             raise ScenarioError(
-                f"workspace.cell_size: {cell_size!r} m is not a whole number of {res:g} m pixels "
+                f"workspace.cell_size: {shorten(cell_size)} m is not a whole number of {res:g} m pixels "
                 f"(try {lo * res:g} or {hi * res:g})"
             )
     if not 0 < free_fraction <= 1:
-        raise ScenarioError(f"workspace.free_fraction: must be in (0, 1], got {free_fraction!r}")
+        raise ScenarioError(f"workspace.free_fraction: must be in (0, 1], got {shorten(free_fraction)}")
     pix_free = free_pixels(pixels, maxval, meta, alpha)
     cells = coarsen(pix_free, k, free_fraction)
     ws = Workspace.from_free_mask(cells.tolist())
     geometry = MapGeometry(meta["origin"], k * res, cells.shape[0], cells.shape[1])
     ws.metadata.update(
-        source=str(path), geometry=geometry, pixels=pix_free, resolution=res, pixels_per_cell=k,
+        source=str(path),
+        geometry=geometry,
+        pixels=pix_free,
+        resolution=res,
+        pixels_per_cell=k,
     )
     return ws
 
@@ -323,17 +332,17 @@ def rect_cells(ws: Workspace, rect: Any, key: str) -> list[tuple[int, int]]:
         or len(rect) != 4
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rect)
     ):
-        raise ScenarioError(f"{key}: rect must be [xmin, ymin, xmax, ymax] in metres, got {rect!r}")
+        raise ScenarioError(f"{key}: rect must be [xmin, ymin, xmax, ymax] in metres, got {shorten(rect)}")
     x0, y0, x1, y1 = rect
     if x0 > x1 or y0 > y1:
-        raise ScenarioError(f"{key}: rect must have xmin <= xmax and ymin <= ymax, got {rect!r}")
+        raise ScenarioError(f"{key}: rect must have xmin <= xmax and ymin <= ymax, got {shorten(rect)}")
     out = []
     for xy in ws.coords or ():
         cx, cy = geometry.cell_center(*xy)
         if x0 <= cx <= x1 and y0 <= cy <= y1:
             out.append(xy)
     if not out:
-        raise ScenarioError(f"{key}: rect {rect!r} contains no free cell centre")
+        raise ScenarioError(f"{key}: rect {shorten(rect)} contains no free cell centre")
     return out
 
 
@@ -347,10 +356,10 @@ def point_cell(ws: Workspace, point: Any, key: str) -> tuple[int, int]:
         or len(point) != 2
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)
     ):
-        raise ScenarioError(f"{key}: point must be [x, y] in metres, got {point!r}")
+        raise ScenarioError(f"{key}: point must be [x, y] in metres, got {shorten(point)}")
     xy = geometry.cell_at(float(point[0]), float(point[1]))
     if xy is None:
-        raise ScenarioError(f"{key}: point {point!r} is off the map")
+        raise ScenarioError(f"{key}: point {shorten(point)} is off the map")
     if xy not in ws.coord_index:
-        raise ScenarioError(f"{key}: point {point!r} lies in cell [{xy[0]}, {xy[1]}], which is not free")
+        raise ScenarioError(f"{key}: point {shorten(point)} lies in cell [{xy[0]}, {xy[1]}], which is not free")
     return xy

@@ -1,6 +1,6 @@
 """Scenario files: YAML validated at one boundary into a :class:`Problem`.
 
-Only ``yaml.safe_load`` is used, so a tag such as ``!!python/object`` is
+YAML is read as ``yaml.safe_load`` does (:mod:`opaqueplan.yamlfile`), so a tag such as ``!!python/object`` is
 refused, never run. Structure is checked by pydantic models; meaning
 (cells on the map, regions in the task, secret robots that exist) by
 :meth:`Problem.create`. Every error is one line naming the key and value.
@@ -23,13 +23,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, StrictInt, ValidationError, field_validator
 
 from .errors import ScenarioError
+from .files import read_text, shorten
 from .observation import KINDS, ObservationModel
 from .problem import DEFAULT_COLLISIONS, Problem
 from .workspace import Workspace
+from .yamlfile import load_yaml
 
 CellRef = str | list[int]
 
@@ -42,9 +43,9 @@ class AreaSpec(_Strict):
     """Cells by area: ``rect`` [xmin, ymin, xmax, ymax] in metres (ROS maps), ``point`` [x, y]
     in metres, or ``box`` [x0, y0, x1, y1] in cell coordinates (inclusive; obstacles skipped)."""
 
-    rect: list[float] | None = None
-    point: list[float] | None = None
-    box: list[int] | None = None
+    rect: list[FiniteFloat] | None = None
+    point: list[FiniteFloat] | None = None
+    box: list[StrictInt] | None = None
 
 
 RegionItem = str | list[int] | AreaSpec
@@ -66,8 +67,8 @@ class WorkspaceSpec(_Strict):
     graph: GraphSpec | None = None
     map: str | None = None
     ros_map: str | None = None
-    cell_size: float | None = None
-    free_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0
+    cell_size: FiniteFloat | None = None
+    free_fraction: Annotated[FiniteFloat, Field(gt=0, le=1)] = 1.0
     obstacles: list[CellRef] = []
 
 
@@ -101,7 +102,7 @@ class ScenarioSpec(_Strict):
     security: SecuritySpec = SecuritySpec()
     horizon: StrictInt | Literal["auto"] = "auto"
     max_horizon: Annotated[StrictInt, Field(ge=1)] | None = None
-    weights: dict[str, float] | None = None
+    weights: dict[str, FiniteFloat] | None = None
     collisions: Literal["avoid", "ignore"] | dict[str, bool] = DEFAULT_COLLISIONS
 
     @field_validator("robots", mode="before")
@@ -121,8 +122,8 @@ class ScenarioSpec(_Strict):
         raise ValueError("must be a positive integer or 'auto'")
 
 
-def _format_validation(exc: ValidationError, data: object) -> str:
-    err = exc.errors()[0]
+def _located(err: Any, data: object) -> tuple[list[str], object]:
+    """The parts of a pydantic error location that index into the user's data, and the value there."""
     # pydantic adds union branch names ("int", "literal['auto']") to the location; keep only
     # the parts that really index into the user's data, so the message names their key.
     loc: list[str] = []
@@ -135,24 +136,27 @@ def _format_validation(exc: ValidationError, data: object) -> str:
         elif err["type"] not in ("missing", "extra_forbidden") or part != err["loc"][-1]:
             continue
         loc.append(str(part))
+    return loc, node
+
+
+def _format_validation(exc: ValidationError, data: object) -> str:
+    # Of a union's failed branches, the one that got deepest into the value names the real problem.
+    errs = exc.errors()
+    located = [_located(e, data) for e in errs]
+    best = max(range(len(errs)), key=lambda i: (len(located[i][0]), -i))
+    err, (loc, node) = errs[best], located[best]
     key = ".".join(loc) or "scenario"
     if err["type"] == "missing":
         return f"{key}: missing (required key)"
     if err["type"] == "extra_forbidden":
         return f"{key}: unknown key"
     msg = err["msg"].removeprefix("Value error, ")
-    return f"{key}: {msg}, got {node!r}"
+    return f"{key}: {msg}, got {shorten(node)}"
 
 
 def loads(text: str, base: Path | None = None, source: str = "scenario") -> Problem:
     """Parse scenario YAML text; relative file names are taken from ``base``."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ScenarioError(f"{source}: not valid plain YAML{where}: {problem}") from None
+    data = load_yaml(text, source)
     if data is None:
         raise ScenarioError(f"{source}: the file is empty")
     if not isinstance(data, dict):
@@ -171,15 +175,7 @@ def load(path: str | Path) -> Problem:
     naming the offending key and value.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{str(path)!r}: no such scenario file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{str(path)!r}: is a folder, not a scenario file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        why = getattr(exc, "strerror", None) or "not UTF-8 text"
-        raise ScenarioError(f"{str(path)!r}: cannot read the scenario file ({why})") from None
+    text = read_text(path, "scenario")
     return loads(text, base=path.parent, source=str(path))
 
 
@@ -206,7 +202,7 @@ def _workspace(spec: WorkspaceSpec, base: Path) -> Workspace:
         if g.coords is not None:
             missing = [c for c in g.cells if c not in g.coords]
             if missing:
-                raise ScenarioError(f"workspace.graph.coords: no coordinates for cell {missing[0]!r}")
+                raise ScenarioError(f"workspace.graph.coords: no coordinates for cell {shorten(missing[0])}")
             coords = [tuple(g.coords[c]) for c in g.cells]
         ws = Workspace.graph(g.cells, g.edges, coords)
     else:
@@ -228,13 +224,13 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
     extra: dict[str, Any] = {k: getattr(spec, k) for k in ("zones", "per_cell", "per_transition") if getattr(spec, k)}
     if isinstance(labels, dict):
         if len(labels) != 1:
-            raise ScenarioError(f"observation.labels: give one model, got {sorted(labels)!r}")
+            raise ScenarioError(f"observation.labels: give one model, got {shorten(sorted(labels))}")
         ((kind, value),) = labels.items()
         extra[kind] = value
     else:
         kind = labels
     if kind not in KINDS:
-        raise ScenarioError(f"observation.labels: unknown label model {kind!r} (use one of {', '.join(KINDS)})")
+        raise ScenarioError(f"observation.labels: unknown label model {shorten(kind)} (use one of {', '.join(KINDS)})")
     unobs = frozenset(
         ws.resolve(c, key="observation.unobservable")
         for i, item in enumerate(spec.unobservable)
@@ -242,14 +238,14 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
     )
     key = f"observation.{kind}"
     if kind in ("zones", "per_cell", "per_transition") and not isinstance(extra.get(kind), dict):
-        raise ScenarioError(f"{key}: the {kind!r} model needs a mapping, got {extra.get(kind)!r}")
+        raise ScenarioError(f"{key}: the {shorten(kind)} model needs a mapping, got {shorten(extra.get(kind))}")
     zones: dict[str, frozenset[int]] = {}
     per_cell: dict[int, str] = {}
     per_transition: dict[tuple[int, int], str | None] = {}
     if kind == "zones":
         for lab, cells in extra[kind].items():
             if not isinstance(cells, list):
-                raise ScenarioError(f"{key}.{lab}: expected a list of cells, got {cells!r}")
+                raise ScenarioError(f"{key}.{lab}: expected a list of cells, got {shorten(cells)}")
             zones[str(lab)] = frozenset(ws.resolve(c, key=f"{key}.{lab}") for c in cells)
     elif kind == "per_cell":
         for cell, lab in extra[kind].items():
@@ -258,8 +254,12 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
         for move, lab in extra[kind].items():
             parts = [p.strip() for p in str(move).split("->")]
             if len(parts) != 2:
-                raise ScenarioError(f"{key}: write moves as 'a -> b', got {move!r}")
+                raise ScenarioError(f"{key}: write moves as 'a -> b', got {shorten(move)}")
             a, b = (ws.resolve(p, key=key) for p in parts)
+            if b not in ws.neighbours[a]:
+                raise ScenarioError(
+                    f"{key}: {shorten(move)} is not a move of the workspace (the cells are not adjacent)"
+                )
             per_transition[(a, b)] = None if lab is None else str(lab)
     return ObservationModel(kind, unobs, zones, per_cell, per_transition)
 
@@ -301,10 +301,12 @@ def _area_cells(ws: Workspace, item: object, key: str) -> list[object]:
         return [list(point_cell(ws, item.point, f"{key}.point"))]
     box = item.box or []
     if len(box) != 4 or box[0] > box[2] or box[1] > box[3]:
-        raise ScenarioError(f"{key}.box: must be [x0, y0, x1, y1] with x0 <= x1 and y0 <= y1, got {box!r}")
-    cells = [[x, y] for y in range(box[1], box[3] + 1) for x in range(box[0], box[2] + 1) if (x, y) in ws.coord_index]
+        raise ScenarioError(f"{key}.box: must be [x0, y0, x1, y1] with x0 <= x1 and y0 <= y1, got {shorten(box)}")
+    # Only the map's own cells are looked at: a box may be far larger than the map.
+    inside = [xy for xy in ws.coord_index if box[0] <= xy[0] <= box[2] and box[1] <= xy[1] <= box[3]]
+    cells = [list(xy) for xy in sorted(inside, key=lambda xy: (xy[1], xy[0]))]
     if not cells:
-        raise ScenarioError(f"{key}.box: {box!r} contains no free cell")
+        raise ScenarioError(f"{key}.box: {shorten(box)} contains no free cell")
     return cells
 
 

@@ -143,7 +143,7 @@ def _tokenize(text: str) -> list[_Tok]:
             break
         start = m.start(m.lastgroup) if m.lastgroup else m.start()
         if m.group("bad") is not None:
-            raise SpecError(f"task: unexpected character {m.group('bad')!r} at position {start + 1}")
+            raise SpecError(f"task: unexpected character {shorten(m.group('bad'))} at position {start + 1}")
         if m.group("op") is not None:
             toks.append(_Tok("op", _OPS.get(m.group("op"), m.group("op")), start))
         else:
@@ -310,13 +310,13 @@ class _Parser:
     def _region(self, name: str, tok: _Tok) -> str:
         if self.regions is not None and name not in self.regions:
             known = ", ".join(sorted(self.regions)) or "none"
-            raise SpecError(f"task: unknown region {name!r} at position {tok.pos + 1} (regions: {known})")
+            raise SpecError(f"task: unknown region {shorten(name)} at position {tok.pos + 1} (regions: {known})")
         return name
 
     def _robot(self, name: str, tok: _Tok) -> str:
         if self.robots is not None and name not in self.robots:
             known = ", ".join(self.robots) or "none"
-            raise SpecError(f"task: unknown robot {name!r} at position {tok.pos + 1} (robots: {known})")
+            raise SpecError(f"task: unknown robot {shorten(name)} at position {tok.pos + 1} (robots: {known})")
         return name
 
     def _goals(self, tok: _Tok) -> Formula:
@@ -340,7 +340,7 @@ class _Parser:
                 return c
         known = ", ".join(sorted(self.regions)) or "none"
         raise SpecError(
-            f"task: {tok.text!r} at position {tok.pos + 1} names no region "
+            f"task: {shorten(tok.text)} at position {tok.pos + 1} names no region "
             f"(looked for P{suffix}, Pi{suffix}, Π{suffix}; regions: {known})"
         )
 
@@ -348,7 +348,7 @@ class _Parser:
 def parse(text: str, regions: Collection[str] | None = None, robots: Collection[str] | None = None) -> Formula:
     """Parse a task formula; with ``regions`` (``robots``) given, unknown region (robot) names are errors."""
     if not isinstance(text, str):
-        raise SpecError(f"task: {text!r} is not a formula string")
+        raise SpecError(f"task: {shorten(text)} is not a formula string")
     return _Parser(text, regions, robots).parse()
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from .errors import ScenarioError
+from .files import shorten
 
 _GRID_NAME = re.compile(r"^s(\d+)$")
 _COORD_TEXT = re.compile(r"^\s*\[\s*(-?\d+)\s*,\s*(-?\d+)\s*\]\s*$")
@@ -91,16 +92,16 @@ class Workspace:
         """An explicit graph; ``edges`` are pairs of cell names, each traversable both ways."""
         if len(set(cells)) != len(cells):
             dup = next(c for c in cells if list(cells).count(c) > 1)
-            raise ScenarioError(f"workspace.graph.cells: duplicate cell {dup!r}")
+            raise ScenarioError(f"workspace.graph.cells: duplicate cell {shorten(dup)}")
         pos = {c: i for i, c in enumerate(cells)}
         out: list[tuple[int, int]] = []
         seen: set[frozenset[int]] = set()
         for a, b in edges:
             for end in (a, b):
                 if end not in pos:
-                    raise ScenarioError(f"workspace.graph.edges: unknown cell {end!r}")
+                    raise ScenarioError(f"workspace.graph.edges: unknown cell {shorten(end)}")
             if a == b:
-                raise ScenarioError(f"workspace.graph.edges: self-loop on {a!r}")
+                raise ScenarioError(f"workspace.graph.edges: self-loop on {shorten(a)}")
             key = frozenset((pos[a], pos[b]))
             if key not in seen:
                 seen.add(key)
@@ -142,7 +143,7 @@ class Workspace:
             if m:
                 ref = [int(m.group(1)), int(m.group(2))]
             else:
-                raise ScenarioError(f"{key}: unknown cell {ref!r}{self._why_unknown(ref)}")
+                raise ScenarioError(f"{key}: unknown cell {shorten(ref)}{self._why_unknown(ref)}")
         if (
             isinstance(ref, (list, tuple))
             and len(ref) == 2
@@ -156,7 +157,7 @@ class Workspace:
                     raise ScenarioError(f"{key}: cell [{xy[0]}, {xy[1]}] is an obstacle")
                 raise ScenarioError(f"{key}: cell [{xy[0]}, {xy[1]}] is off the {self.cols}x{self.rows} map")
             raise ScenarioError(f"{key}: unknown cell [{xy[0]}, {xy[1]}]")
-        raise ScenarioError(f"{key}: {ref!r} is not a cell (write 's5' or [x, y])")
+        raise ScenarioError(f"{key}: {shorten(ref)} is not a cell (write 's5' or [x, y])")
 
     def _why_unknown(self, name: str) -> str:
         m = _GRID_NAME.match(name)
