@@ -164,6 +164,15 @@ def verify(
     except OpaqueplanError as exc:
         _fail(exc)
     report = run_verify(problem, plan)
+    note = None
+    if report.ok and plan.status == "optimal":
+        from dataclasses import replace
+
+        from .claims import check_optimal
+
+        wrong, note = check_optimal(problem, plan)
+        if wrong is not None:
+            report = replace(report, ok=False, errors=(*report.errors, wrong))
     plan = plan.with_report(report)
     console = _console()
     if not quiet:
@@ -173,6 +182,8 @@ def verify(
             console.print(
                 f"verified: the plan is feasible, cost {report.cost:g}, every secret robot is hidden", markup=False
             )
+            if note:
+                console.print(note, markup=False)
         return
     for err in report.errors:
         print(f"rejected: {err}", file=sys.stderr)

@@ -14,10 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .files import read_text, shorten
 from .problem import Problem
 from .style import compress as _compress
 
-STATUSES = ("optimal", "feasible", "infeasible", "time_limit", "error")
+STATUSES = ("optimal", "feasible", "interrupted", "infeasible", "time_limit", "error")
+_PLAN_KEYS = frozenset({"status", "cost", "horizon", "engine", "hide", "robots", "stats", "verification"})
+_ROBOT_KEYS = frozenset(
+    {"start", "path", "xy", "map_xy", "firings", "final", "secret", "twin", "intruder_estimate", "untimed_estimate"}
+)
 
 
 @dataclass(frozen=True)
@@ -104,6 +109,8 @@ class Plan:
     hide: str = "final"
     stats: SolveStats | None = None
     report: Any = field(default=None, compare=False)  # VerificationReport, set after verifying
+    # The file a plan was read from, as parsed JSON: the verifier checks every claim it makes.
+    claims: Any = field(default=None, compare=False, repr=False)
 
     def robot(self, name: str) -> RobotPlan:
         for r in self.robots:
@@ -211,16 +218,30 @@ class Plan:
         """
         if not isinstance(data, dict) or not isinstance(data.get("robots"), dict):
             raise ScenarioError(f"{source}: expected a JSON object with a 'robots' mapping")
+        unknown = sorted(set(data) - _PLAN_KEYS)
+        if unknown:
+            raise ScenarioError(
+                f"{source}: {shorten(unknown[0])}: unknown key (known: {', '.join(sorted(_PLAN_KEYS))})"
+            )
+        status = data.get("status", "feasible")
+        if status not in STATUSES:
+            raise ScenarioError(f"{source}: status: unknown status {shorten(status)} (known: {', '.join(STATUSES)})")
+        claimed_cost = data.get("cost")
+        if claimed_cost is not None and (isinstance(claimed_cost, bool) or not isinstance(claimed_cost, (int, float))):
+            raise ScenarioError(f"{source}: cost: must be a number, got {shorten(claimed_cost)}")
         horizon = data.get("horizon", problem.horizon)
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise ScenarioError(f"{source}: horizon: must be a positive integer, got {horizon!r}")
+            raise ScenarioError(f"{source}: horizon: must be a positive integer, got {shorten(horizon)}")
         net = problem.net
         robots = []
         for name, rd in data["robots"].items():
             if name not in problem.robots:
-                raise ScenarioError(f"{source}: robots.{name}: no such robot in the scenario")
+                raise ScenarioError(f"{source}: robots.{shorten(name)[1:-1]}: no such robot in the scenario")
             if not isinstance(rd, dict):
-                raise ScenarioError(f"{source}: robots.{name}: expected an object, got {rd!r}")
+                raise ScenarioError(f"{source}: robots.{name}: expected an object, got {shorten(rd)}")
+            unknown = sorted(set(rd) - _ROBOT_KEYS)
+            if unknown:
+                raise ScenarioError(f"{source}: robots.{name}.{shorten(unknown[0])[1:-1]}: unknown key")
             start = problem.starts[problem.robots.index(name)]
             path = _read_path(rd, net, problem, start, horizon, f"{source}: robots.{name}")
             twin = None
@@ -241,31 +262,24 @@ class Plan:
             )
         missing = [r for r in problem.robots if r not in data["robots"]]
         if missing:
-            raise ScenarioError(f"{source}: robots: no entry for robot {missing[0]!r}")
+            raise ScenarioError(f"{source}: robots: no entry for robot {shorten(missing[0])}")
         order = {r: i for i, r in enumerate(problem.robots)}
         robots.sort(key=lambda r: order[r.name])
         cost = sum(problem.weights[net.transition_index[t]] for r in robots for t in r.firings)
-        status = data.get("status", "feasible")
         return cls(
-            status if status in STATUSES else "feasible",
-            float(cost),
+            status,
+            float(cost if claimed_cost is None else claimed_cost),
             horizon,
-            str(data.get("engine", "user")),
+            engine[:80] if isinstance(engine := data.get("engine", "user"), str) else "user",
             tuple(robots),
             problem.hide,
+            claims=data,
         )
 
     @classmethod
     def load(cls, path: str | Path, problem: Problem) -> Plan:
         path = Path(path)
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScenarioError(f"{str(path)!r}: no such plan file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{str(path)!r}: cannot read the plan file ({exc})") from None
-        except json.JSONDecodeError as exc:
-            raise ScenarioError(f"{str(path)!r}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        data = read_json(read_text(path, "plan"), shorten(str(path)))
         return cls.from_dict(data, problem, source=str(path))
 
     # -- text -------------------------------------------------------------------------
@@ -306,6 +320,31 @@ def _points(problem: Problem, path: Sequence[int]) -> dict[str, Any]:
     return {"xy": xy, "map_xy": map_xy}
 
 
+def _json_int(text: str) -> int:
+    if len(text.lstrip("-")) > 40:  # before int(): thousands of digits are slow to parse and useless here
+        raise ValueError(f"an integer of {len(text)} digits is out of range")
+    return int(text)
+
+
+def read_json(text: str, source: str) -> Any:
+    """JSON text as Python values; bad, too deeply nested or absurd input is a one-line error.
+
+    ``NaN`` and ``Infinity`` are read (as Python's ``json`` does), so that a
+    plan claiming them is rejected by the verifier with the claim named.
+
+    >>> read_json('{"cost": 6}', "plan")
+    {'cost': 6}
+    """
+    try:
+        return json.loads(text, parse_int=_json_int)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: the JSON is nested too deeply") from None
+    except ValueError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
 def _json_value(v: Any) -> Any:
     """Tuples as lists; infinite or NaN numbers (a gap with no bound yet) as null, so the file stays JSON."""
     if isinstance(v, tuple):
@@ -329,8 +368,8 @@ def _fired(net, path: Sequence[int], strict: bool = True) -> list[int]:
 
 
 def _cells(seq: Any, problem: Problem, key: str) -> list[int]:
-    if not isinstance(seq, list):
-        raise ScenarioError(f"{key}: expected a list of cells, got {seq!r}")
+    if not isinstance(seq, list) or not seq:
+        raise ScenarioError(f"{key}: expected a list of cells, got {shorten(seq)}")
     return [problem.workspace.resolve(c, key=key) for c in seq]
 
 
@@ -343,7 +382,7 @@ def _read_path(rd: dict, net, problem: Problem, start: int, horizon: int, key: s
     for name in rd["firings"]:
         t = net.transition_index.get(name) if isinstance(name, str) else None
         if t is None:
-            raise ScenarioError(f"{key}.firings: unknown transition {name!r}")
+            raise ScenarioError(f"{key}.firings: unknown transition {shorten(name)}")
         # Earliest sub-step of the right parity: odd for ε-transitions, even for observable ones.
         want_even = bool(net.observable[t])
         if (len(path) % 2 == 0) != want_even:  # the next sub-step is len(path)

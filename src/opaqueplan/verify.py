@@ -26,7 +26,7 @@ Examples
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from .conflicts import first_conflict
@@ -184,7 +184,9 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
     missing = [r for r in problem.robots if r not in paths]
     if missing:
         errors.append(f"the plan has no path for robot {missing[0]}")
-    if abs(cost - plan.cost) > 1e-6:
+    if problem.horizon is not None and h != problem.horizon:
+        errors.append(f"the plan has horizon {h}, the scenario's horizon is {problem.horizon}")
+    if not abs(cost - plan.cost) <= 1e-6 * max(1.0, abs(cost)):  # written so that NaN fails too
         errors.append(f"the plan claims cost {plan.cost:g}, its firings cost {cost:g}")
 
     conflict = None
@@ -228,7 +230,7 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
         if r.twin is not None:
             _check_twin(problem, r.name, path, [ws.index[c] for c in r.twin.path], obs, errors)
 
-    return VerificationReport(
+    report = VerificationReport(
         ok=not errors,
         errors=tuple(errors),
         cost=cost,
@@ -239,6 +241,12 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
         untimed_estimates=untimed,
         conflict=conflict,
     )
+    if plan.claims is None:
+        return report
+    from .claims import claim_errors  # a plan read from a file: every claim it makes is checked
+
+    errors += claim_errors(problem, plan, report)
+    return replace(report, ok=not errors, errors=tuple(errors))
 
 
 def _check_twin(problem: Problem, name: str, path: list[int], twin: list[int], obs, errors: list[str]) -> None:

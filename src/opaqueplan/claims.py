@@ -1,0 +1,140 @@
+"""What a plan file claims, checked against what the verifier recomputes.
+
+A plan file says more than its paths: a cost, a status, the firings, the
+twins' firings, the intruder's estimates, a verification block, a lower
+bound. :func:`claim_errors` names each claim that differs from the
+recomputed value; :func:`check_optimal` checks a claim of optimality with
+the exact ``search`` engine when the problem fits it.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.plan import Plan
+>>> from opaqueplan.verify import verify
+>>> p = paper_problem(secret=("r1",))
+>>> plan = Plan.from_dict({"horizon": 4, "cost": 4, "robots": {"r1": {"firings": ["t3", "t17", "t18", "t15"]},
+...                                                              "r2": {"firings": ["t48", "t40"]}}}, p)
+>>> verify(p, plan).errors
+('the plan claims cost 4, its firings cost 6',)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .errors import InfeasibleError, LimitError, ScenarioError
+from .files import shorten
+from .plan import Plan
+from .problem import Problem
+
+
+def _cell(problem: Problem, value: Any) -> str | None:
+    """The cell name ``value`` denotes, or None if it denotes none."""
+    try:
+        return problem.net.places[problem.workspace.resolve(value)]
+    except ScenarioError:
+        return None
+
+
+def _cells(problem: Problem, value: Any) -> list[str | None] | None:
+    return [_cell(problem, v) for v in value] if isinstance(value, list) else None
+
+
+def _close(claimed: Any, actual: list[list[float]] | None) -> bool:
+    """Do two lists of points agree (to a micrometre: map coordinates are printed floats)?"""
+    if actual is None or not isinstance(claimed, list) or len(claimed) != len(actual):
+        return False
+    for c, a in zip(claimed, actual):
+        if not isinstance(c, list) or len(c) != len(a):
+            return False
+        if not all(isinstance(u, (int, float)) and not isinstance(u, bool) and abs(u - v) <= 1e-6 for u, v in zip(c, a)):
+            return False
+    return True
+
+
+def _differ(errors: list[str], what: str, claimed: Any, actual: Any) -> None:
+    errors.append(f"{what}: the plan says {shorten(claimed)}, the verifier finds {shorten(actual)}")
+
+
+def claim_errors(problem: Problem, plan: Plan, report: Any) -> list[str]:
+    """Every claim of ``plan.claims`` (the file's JSON) that ``report`` and the paths contradict."""
+    data: dict[str, Any] = plan.claims
+    errors: list[str] = []
+    if plan.status in ("infeasible", "error"):
+        errors.append(f"status: the plan says {plan.status}, but it holds a plan")
+    if "hide" in data and data["hide"] != problem.hide:
+        _differ(errors, "hide", data["hide"], problem.hide)
+    for r in plan.robots:
+        rd = data["robots"][r.name]
+        who = f"robots.{r.name}"
+        for key, actual in (("start", r.start), ("final", r.final)):
+            if key in rd and _cell(problem, rd[key]) != actual:
+                _differ(errors, f"{who}.{key}", rd[key], actual)
+        if "path" in rd and "firings" in rd and rd["firings"] != list(r.firings):
+            _differ(errors, f"{who}.firings", rd["firings"], list(r.firings))
+        for key, points in (("xy", r.xy), ("map_xy", r.map_xy)):
+            actual = [list(p) for p in points] if points is not None else None
+            if key in rd and not _close(rd[key], actual):
+                _differ(errors, f"{who}.{key}", rd[key], actual)
+        if "secret" in rd and rd["secret"] is not r.secret:
+            _differ(errors, f"{who}.secret", rd["secret"], r.secret)
+        twin = rd.get("twin")
+        if twin is not None and not isinstance(twin, dict):
+            _differ(errors, f"{who}.twin", twin, "an object with a path")
+        elif twin is not None and r.twin is not None:
+            for key, actual in (("start", r.twin.start), ("final", r.twin.final)):
+                if key in twin and _cell(problem, twin[key]) != actual:
+                    _differ(errors, f"{who}.twin.{key}", twin[key], actual)
+            if "firings" in twin and twin["firings"] != list(r.twin.firings):
+                _differ(errors, f"{who}.twin.firings", twin["firings"], list(r.twin.firings))
+        elif twin is not None:
+            errors.append(f"{who}.twin: a twin needs a 'path'")
+        for key, found in (("intruder_estimate", report.estimates), ("untimed_estimate", report.untimed_estimates)):
+            if key in rd:
+                actual = list(found[r.name]) if r.name in found else None
+                if _cells(problem, rd[key]) != actual:
+                    _differ(errors, f"{who}.{key}", rd[key], actual if actual is not None else "no estimate")
+    if "verification" in data:
+        block, actual = data["verification"], report.to_dict()
+        if not isinstance(block, dict):
+            _differ(errors, "verification", block, "an object")
+        else:
+            for key in sorted(set(block) | set(actual)):
+                if block.get(key) != actual.get(key):
+                    _differ(errors, f"verification.{key}", block.get(key), actual.get(key))
+                    break
+    stats = data.get("stats")
+    if isinstance(stats, dict):
+        bound = stats.get("bound")
+        if isinstance(bound, (int, float)) and not isinstance(bound, bool) and bound > report.cost + 1e-6:
+            errors.append(f"stats.bound: the plan claims a lower bound {bound:g} above its own cost {report.cost:g}")
+        gap = stats.get("gap")
+        if isinstance(gap, (int, float)) and not isinstance(gap, bool) and not (gap >= 0 and not math.isnan(gap)):
+            errors.append(f"stats.gap: the plan claims a gap of {gap:g}; a gap is never negative")
+    return errors
+
+
+def check_optimal(problem: Problem, plan: Plan) -> tuple[str | None, str]:
+    """Check a claim of ``optimal`` with the ``search`` engine: (error or None, a note for the summary).
+
+    With a fixed horizon the optimum at that horizon is compared; with
+    ``horizon: auto`` the least cost over the horizons the engine scans.
+    """
+    from .api import solve
+    from .engines.search import fits
+
+    fixed = problem.horizon is not None
+    probe = problem if fixed else problem.replace(horizon=plan.horizon)
+    if not fits(probe):
+        return None, "status optimal: not checked (too large for the search engine)"
+    where = f"at horizon {problem.horizon}" if fixed else "over the horizons scanned"
+    try:
+        best = solve(problem, engine="search")
+    except InfeasibleError:
+        return f"status: the plan says optimal, but the search engine proves there is no plan {where}", ""
+    except LimitError:
+        return None, "status optimal: not checked (the search engine stopped at a limit)"
+    if best.cost < plan.cost - 1e-6 * max(1.0, abs(best.cost)):
+        return f"status: the plan says optimal at cost {plan.cost:g}, but cost {best.cost:g} is possible {where}", ""
+    return None, f"status optimal: checked, the search engine's least cost {where} is {best.cost:g}"
