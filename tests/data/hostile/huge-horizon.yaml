@@ -1,0 +1,5 @@
+workspace: {grid: {rows: 2, cols: 2}}
+robots: {r1: s1}
+regions: {G: [s4]}
+task: final(G)
+horizon: 1000000000
