@@ -48,7 +48,9 @@ def _close(claimed: Any, actual: list[list[float]] | None) -> bool:
     for c, a in zip(claimed, actual):
         if not isinstance(c, list) or len(c) != len(a):
             return False
-        if not all(isinstance(u, (int, float)) and not isinstance(u, bool) and abs(u - v) <= 1e-6 for u, v in zip(c, a)):
+        if not all(
+            isinstance(u, (int, float)) and not isinstance(u, bool) and abs(u - v) <= 1e-6 for u, v in zip(c, a)
+        ):
             return False
     return True
 
