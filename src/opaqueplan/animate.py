@@ -25,11 +25,12 @@ import numpy as np
 
 from .files import write_atomic
 from .plan import Plan
-from .plot import Canvas, _draw_cells, _legend, _pyplot, check_format, figure_size, lanes, line_sizes
+from .plot import _legend, _pyplot, check_format, lanes, line_sizes, name_label
+from .plot_map import Canvas, cell_scale, draw_map, figure_size, is_wide
 from .problem import Problem
 from .style import compress as _compress
-from .style import lane_points, region_styles, robot_colour
-from .timeline import estimates_over_time, substep_name
+from .style import lane_points, region_styles, robot_colour, twin_lane
+from .timeline import estimates_over_time, last_move, substep_name
 from .verify import observations
 
 
@@ -71,26 +72,22 @@ def save_animation(
     check_format(path, "--output", (".gif",))
     plt = _pyplot()
     ws = problem.workspace
-    scale = max(ws.rows or 4, ws.cols or 4)
+    scale = cell_scale(problem)
     compact = scale > 24
     if inbetween is None:
         inbetween = 2 if scale <= 12 else 1
     w, h = figure_size(problem)
     # Constrained layout keeps the outside legend and the two-line title inside every frame.
-    wide = ws.rows is not None and ws.cols is not None and ws.cols / ws.rows > 1.6  # legend below the map
-    fig, ax = plt.subplots(figsize=(w + 1.2, (h + 0.9) if wide else (0.85 * h + 0.5)), dpi=dpi, layout="constrained")
+    wide = is_wide(problem)  # legend below the map
+    fig, ax = plt.subplots(figsize=(w + 1.2, (h + 0.2) if wide else (0.85 * h + 0.5)), dpi=dpi, layout="constrained")
     cv = Canvas(problem, ax, compact)
     styles = region_styles(problem)
-    _draw_cells(cv, styles, scale <= 12 and ws.coords is not None)
+    draw_map(cv, styles, scale <= 12 and ws.coords is not None)
     _legend(cv, styles, plan, 8)
-    if ws.rows is not None:
-        geometry = ws.metadata.get("geometry")
-        ax.set_xlabel(f"x (column{f' of {geometry.cell_size:g} m cells' if geometry is not None else ''})")
-        ax.set_ylabel("y (row)")
 
     index = {r: i for i, r in enumerate(problem.robots)}
     robots = [(r, index[r.name], [ws.index[c] for c in r.path]) for r in plan.robots]
-    lane, twin_lane = lanes(scale)
+    lane, gap = (v * cv.spacing for v in lanes(scale))
     lw, ms = line_sizes(scale)
     ms *= 1.2
     moving_parts: list[Any] = []  # redrawn in every frame over a cached background
@@ -109,23 +106,29 @@ def save_animation(
         }
         if r.twin is not None:
             a["twin_path"] = [ws.index[c] for c in r.twin.path]
+            a["twin_lane"] = twin_lane(p, a["twin_path"], lane, gap)
             a["twin_trail"] = part(ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0])
             a["twin_dot"] = part(ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2,
                                          zorder=7)[0])
         if r.secret:
             a["estimates"] = estimates_over_time(problem, p)
-        if not compact:
-            a["label"] = part(ax.text(0, 0, r.name, color=colour, fontsize=10, weight="bold", zorder=9))
+        a["label"] = part(name_label(ax, 0, 0, r.name if r.firings else f"{r.name} (stays)", colour,
+                                     10 if not compact else 9))
         artists.append(a)
     # A two-line placeholder, so the layout leaves room for the real two-line titles.
     title = part(ax.set_title("sub-step\nintruder", fontsize=10))
     n_sub = 2 * plan.horizon
     frame_ms = round(1000 / fps)
     # (tau, duration): a pause on the first and the last marking, in-between frames for the motion.
+    # Once every robot and twin has stopped, one more sub-step is shown, then the last marking
+    # (where the final estimate is complete): no long run of frames where nothing moves.
+    end = min(n_sub, last_move(problem, plan) + 1)
     schedule = [(0.0, 4 * frame_ms)]
-    for k in range(n_sub):
+    for k in range(end):
         schedule += [(k + f / (inbetween + 1), frame_ms) for f in range(1, inbetween + 1)]
         schedule.append((float(k + 1), 2 * frame_ms if k + 1 < n_sub else 8 * frame_ms))
+    if end < n_sub:
+        schedule.append((float(n_sub), 8 * frame_ms))
 
     net = problem.net
     seen_labels = [observations(net, p) for _, _, p in robots]
@@ -145,9 +148,9 @@ def save_animation(
             pos = _position(cv, p, tau)
             a["dot"].set_data([pos[0]], [pos[1]])
             if "label" in a:
-                a["label"].set_position((pos[0] + 0.18, pos[1] - 0.18))
+                a["label"].xy = (pos[0], pos[1])
             if "twin_path" in a:
-                ttr = _trail(cv, a["twin_path"], tau, twin_lane)
+                ttr = _trail(cv, a["twin_path"], tau, a["twin_lane"])
                 a["twin_trail"].set_data(ttr[:, 0], ttr[:, 1])
                 tpos = _position(cv, a["twin_path"], tau)
                 a["twin_dot"].set_data([tpos[0]], [tpos[1]])

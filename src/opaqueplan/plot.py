@@ -34,17 +34,18 @@ import numpy as np
 from .errors import OpaqueplanError, ScenarioError
 from .files import write_atomic
 from .plan import Plan
+from .plot_map import Canvas, cell_scale, draw_map, figure_size, is_wide
 from .problem import Problem
 from .style import (
-    FREE_COLOUR,
     OBSTACLE_COLOUR,
     UNOBS_COLOUR,
     RegionStyle,
-    cell_points,
-    hex_rgb,
     lane_points,
+    observation_layout,
+    region_legend,
     region_styles,
     robot_colour,
+    twin_lane,
 )
 from .style import compress as _compress
 
@@ -76,120 +77,15 @@ def check_format(path: str | Path, option: str = "--plot", formats: Sequence[str
         raise OpaqueplanError(f"{option}: drawing needs matplotlib: pip install 'opaqueplan[plot]'")
 
 
-class Canvas:
-    """The drawn workspace: axes plus the mapping from cells to points."""
-
-    def __init__(self, problem: Problem, ax: Any, compact: bool) -> None:
-        self.problem = problem
-        self.ax = ax
-        self.compact = compact  # large map: no grid lines, no cell names
-        self.xy = cell_points(problem)
-
-    def point(self, cell: int) -> np.ndarray:
-        return self.xy[cell]
-
-
-def _cell_scale(problem: Problem) -> float:
-    """Longest side of the map in cells (sets line widths and marker sizes)."""
-    ws = problem.workspace
-    if ws.rows is not None and ws.cols is not None:
-        return float(max(ws.rows, ws.cols))
-    return float(max(4, int(np.sqrt(ws.n_cells)) + 1))
-
-
-def figure_size(problem: Problem) -> tuple[float, float]:
-    """Inches: square-ish for small maps, as wide as 16 in for long maps like the warehouse."""
-    ws = problem.workspace
-    if ws.rows is None or ws.cols is None:
-        return (7.5, 6.0)
-    wide = ws.cols / ws.rows > 1.6  # the legend goes below; give the map the room beside it
-    width = min(16.0, max(9.0 if wide else 6.5, ws.cols * 0.11 + 3.5))
-    height = width * ws.rows / ws.cols
-    legend = 1.6 if ws.cols / ws.rows > 1.6 else 0.0
-    return (width + (0.0 if legend else 2.4), max(3.5, height + legend + 0.6))
-
-
-def _draw_cells(cv: Canvas, styles: list[RegionStyle], show_names: bool) -> None:
-    """Free cells, obstacles, region fills and unobservable shading, as one image (fast on big maps)."""
-    problem, ax = cv.problem, cv.ax
-    ws = problem.workspace
-    if ws.rows is None or ws.cols is None:
-        for a, b in ws.edges:
-            pa, pb = cv.point(a), cv.point(b)
-            ax.plot([pa[0], pb[0]], [pa[1], pb[1]], color="#999999", lw=0.8, zorder=1)
-        colours = [FREE_COLOUR] * ws.n_cells
-        for st in styles:
-            for c in problem.regions[st.name]:
-                colours[c] = st.colour
-        for c in problem.observation.unobservable:
-            colours[c] = UNOBS_COLOUR
-        ax.scatter(cv.xy[:, 0], cv.xy[:, 1], s=260, c=colours, edgecolors="#555555", zorder=2)
-        for i, name in enumerate(ws.cells):
-            ax.text(*cv.xy[i], name, ha="center", va="center", fontsize=7, zorder=3)
-        ax.set_aspect("equal")
-        return
-    rows, cols = ws.rows, ws.cols
-    img = np.empty((rows, cols, 3))
-    img[:] = hex_rgb(OBSTACLE_COLOUR)
-    free = hex_rgb(FREE_COLOUR)
-    for x, y in ws.coords or ():
-        img[y, x] = free
-    for st in styles:
-        rgb = hex_rgb(st.colour)
-        for c in problem.regions[st.name]:
-            x, y = ws.coords[c]  # type: ignore[index]
-            img[y, x] = rgb
-    unobs = sorted(problem.observation.unobservable)
-    for c in unobs:
-        x, y = ws.coords[c]  # type: ignore[index]
-        if img[y, x].tolist() == list(free):
-            img[y, x] = hex_rgb(UNOBS_COLOUR)
-    extent = (-0.5, cols - 0.5, rows - 0.5, -0.5)
-    pixels = ws.metadata.get("pixels")
-    if pixels is not None and ws.metadata.get("pixels_per_cell", 1) > 1:
-        # A ROS map: show its own pixels underneath, cells on top half-transparent.
-        k = ws.metadata["pixels_per_cell"]
-        h, w = np.shape(pixels)
-        bg = np.where(np.asarray(pixels)[..., None], 1.0, 0.55) * np.ones(3)
-        top = rows - 0.5 - h / k
-        ax.imshow(bg, extent=(-0.5, -0.5 + w / k, top + h / k, top), interpolation="nearest", zorder=0)
-        alpha = np.where(img.sum(axis=2) >= 2.99, 0.0, 0.75)
-        ax.imshow(np.dstack([img, alpha]), extent=extent, interpolation="nearest", zorder=1)
-    else:
-        ax.imshow(img, extent=extent, interpolation="nearest", zorder=0)
-    if unobs:
-        # Hatching marks unobservable cells even where a region colour fills them.
-        from matplotlib.patches import Rectangle
-
-        for c in unobs:
-            x, y = ws.coords[c]  # type: ignore[index]
-            ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, fill=False, hatch="///", edgecolor="#666666",
-                                   lw=0, zorder=1.5))
-    if not cv.compact:
-        ax.set_xticks(range(cols))
-        ax.set_yticks(range(rows))
-        ax.set_xticks(np.arange(-0.5, cols, 1), minor=True)
-        ax.set_yticks(np.arange(-0.5, rows, 1), minor=True)
-        ax.grid(which="minor", color="#888888", lw=0.6)
-        ax.tick_params(which="minor", length=0)
-    if show_names:
-        for i, name in enumerate(ws.cells):
-            x, y = ws.coords[i]  # type: ignore[index]
-            ax.text(x - 0.42, y - 0.42, name, ha="left", va="top", fontsize=8, color="#444444", zorder=2)
-    ax.set_xlim(-0.5, cols - 0.5)
-    ax.set_ylim(rows - 0.5, -0.5)
-    ax.set_aspect("equal")
-
-
 def line_sizes(scale: float) -> tuple[float, float]:
     """Line width and marker size (points) for a map whose longest side is ``scale`` cells."""
     return (3.0, 11.0) if scale <= 12 else ((2.0, 8.0) if scale <= 40 else (1.8, 8.0))
 
 
 def lanes(scale: float) -> tuple[float, float]:
-    """Lane offsets (in cells) of robots and twins: wider, relative to the cell, on larger maps
-    where a cell is only a few pixels across."""
-    return (0.07, 0.18) if scale <= 12 else (0.14, 0.34)
+    """The robot's lane and the gap to its twin's (in cells): wider, relative to the cell, on larger
+    maps where a cell is only a few pixels across."""
+    return (0.07, 0.26) if scale <= 12 else (0.14, 0.58)
 
 
 def _draw_path(cv: Canvas, cells: Sequence[int], colour: str, lane: float, dashed: bool, lw: float,
@@ -216,33 +112,42 @@ def _draw_path(cv: Canvas, cells: Sequence[int], colour: str, lane: float, dashe
 
 
 def _outline(cv: Canvas, cells: Sequence[int], colour: str, lw: float, offset: float = 0.0) -> None:
-    """A rectangle around each cell (a circle on graphs): the intruder's estimate."""
+    """A square around each cell (a circle on graphs, sized to the node spacing): the intruder's estimate."""
+    from matplotlib.collections import PatchCollection
     from matplotlib.patches import Circle, Rectangle
 
     ws = cv.problem.workspace
-    for c in cells:
-        x, y = cv.point(c)
-        if ws.coords is None or ws.rows is None:
-            cv.ax.add_patch(Circle((x, y), 0.6 + offset, fill=False, ec=colour, lw=lw, ls=":", zorder=6))
-        else:
-            # On a large map a cell is a few pixels: outline a wider square so the estimate stands out.
-            d = (1.1 if _cell_scale(cv.problem) > 60 else 0.46) - offset
-            cv.ax.add_patch(Rectangle((x - d, y - d), 2 * d, 2 * d, fill=False, ec=colour, lw=lw, ls=(0, (1.5, 1)),
-                                      zorder=6))
+    if ws.rows is None:
+        r = (0.42 - offset) * cv.spacing
+        patches = [Circle(tuple(cv.point(c)), r) for c in cells]
+    else:
+        # On a large map a cell is a few pixels: outline a wider square so the estimate stands out.
+        d = (1.1 if cell_scale(cv.problem) > 60 else 0.46) - offset
+        patches = [Rectangle((cv.point(c)[0] - d, cv.point(c)[1] - d), 2 * d, 2 * d) for c in cells]
+    cv.ax.add_collection(PatchCollection(patches, facecolor="none", edgecolor=colour, lw=lw, linestyle=(0, (1.5, 1)),
+                                         zorder=6))
+
+
+def name_label(ax: Any, x: float, y: float, text: str, colour: str, size: float = 10) -> Any:
+    """A robot's name beside its start, white-edged so it reads on any fill."""
+    import matplotlib.patheffects as pe
+
+    return ax.annotate(text, (x, y), xytext=(6, 6), textcoords="offset points", fontsize=size, color=colour,
+                       weight="bold", zorder=9, path_effects=[pe.withStroke(linewidth=2.5, foreground="white")])
 
 
 def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = None, legend: bool = True,
          names: bool | None = None) -> Canvas:
     """Draw the workspace (and the plan, if given) on matplotlib axes ``ax``."""
     ws = problem.workspace
-    scale = _cell_scale(problem)
+    scale = cell_scale(problem)
     compact = scale > 24
     show_names = (scale <= 12) if names is None else names
     cv = Canvas(problem, ax, compact)
     styles = region_styles(problem)
-    _draw_cells(cv, styles, show_names and ws.coords is not None)
+    draw_map(cv, styles, show_names and ws.coords is not None)
     lw, marker = line_sizes(scale)
-    lane, twin_lane = lanes(scale)
+    lane, gap = (v * cv.spacing for v in lanes(scale))
     robots = plan.robots if plan is not None else ()
     index = {r: i for i, r in enumerate(problem.robots)}
     for r in robots:
@@ -252,7 +157,10 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         _draw_path(cv, path, colour, lane, False, lw, True)
         if r.twin is not None:
             tpath = [ws.index[c] for c in r.twin.path]
-            _draw_path(cv, tpath, colour, twin_lane, True, lw * 0.85, True)
+            # Where the twin shares its robot's moves it runs on the far side of the cell centre.
+            # On large maps its arrows would fill the gap: the robot's arrows give the direction.
+            _draw_path(cv, tpath, colour, twin_lane(path, tpath, lane, gap), True, lw * (0.6 if compact else 0.75),
+                       not compact)
             if plan is not None and plan.hide == "initial":
                 p0 = cv.point(tpath[0])
                 ax.plot(*p0, marker="o", ms=marker * 0.8, mfc="white", mec=colour, mew=2, zorder=7)
@@ -262,22 +170,17 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         if r.intruder_estimate:
             _outline(cv, [ws.index[c] for c in r.intruder_estimate], colour, max(1.2, lw * 0.7),
                      offset=0.05 * (j % 3))
-        ax.plot(*cv.point(path[0]), marker="o", ms=marker, mfc=colour, mec="white", mew=1.5, zorder=8)
-        ax.plot(*cv.point(path[-1]), marker="*", ms=marker * 1.45, mfc=colour, mec="white", mew=1.0, zorder=8)
-        if not compact:
-            x, y = cv.point(path[0])
-            ax.annotate(r.name, (x, y), xytext=(6, 6), textcoords="offset points", fontsize=10,
-                        color=colour, weight="bold", zorder=9)
+        x, y = cv.point(path[0])
+        if r.firings:
+            ax.plot(x, y, marker="o", ms=marker, mfc=colour, mec="white", mew=1.5, zorder=8)
+            ax.plot(*cv.point(path[-1]), marker="*", ms=marker * 1.45, mfc=colour, mec="white", mew=1.0, zorder=8)
+        else:  # a robot that stays: a large ringed disc, not a star lost under a dot
+            _stays_marker(ax, x, y, colour, marker)
+        name_label(ax, x, y, r.name if r.firings else f"{r.name} (stays)", colour, 10 if not compact else 9)
     if robots == () and ws.coords is not None:
         for j, s in enumerate(problem.starts):
             ax.plot(*cv.point(s), marker="o", ms=marker, mfc=robot_colour(j), mec="white", mew=1.5, zorder=8)
-    if ws.coords is not None and ws.rows is not None:
-        geometry = ws.metadata.get("geometry")
-        unit = f" of {geometry.cell_size:g} m cells" if geometry is not None else ""
-        ax.set_xlabel(f"x (column{unit})")
-        ax.set_ylabel("y (row)")
-    else:
-        ax.set_axis_off()
+            name_label(ax, *cv.point(s), problem.robots[j], robot_colour(j), 10 if not compact else 9)
     if title is not None:
         ax.set_title(title, fontsize=11)
     if legend:
@@ -285,18 +188,24 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
     return cv
 
 
+def _stays_marker(ax: Any, x: float, y: float, colour: str, marker: float) -> None:
+    ax.plot(x, y, marker="o", ms=marker * 2.0, mfc="white", mec=colour, mew=2.5, zorder=8)
+    ax.plot(x, y, marker="o", ms=marker * 1.0, mfc=colour, mec=colour, zorder=8)
+
+
 def _map_handles(problem: Problem, styles: list[RegionStyle]) -> list[Any]:
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    handles: list[Any] = []
-    role_text = {"visit": "visit", "avoid": "avoid", "final": "final", "other": "region"}
-    for st in styles:
-        cells = problem.regions[st.name]
-        names = [problem.workspace.cells[c] for c in sorted(cells)]
-        what = ", ".join(names) if len(names) <= 3 else f"{len(names)} cells"
-        handles.append(Patch(fc=st.colour, ec="#555555", label=f"{st.name}: {role_text[st.role]} ({what})"))
+    layout = observation_layout(problem)
+    handles: list[Any] = [Line2D([], [], ls="", label=layout.text)]
+    for colour, _, text in region_legend(problem, styles):
+        handles.append(Patch(fc=colour, ec="#555555", label=text))
+    for label, cells, colour in layout.zones:
+        text = f"zone {label} ({len(cells)} cells): entering shows {label}"
+        handles.append(Patch(fc=colour, ec="#9e9e9e", label=text))
     if problem.observation.unobservable:
-        handles.append(Patch(fc=UNOBS_COLOUR, ec="#666666", hatch="///", label="unobservable"))
+        handles.append(Patch(fc=UNOBS_COLOUR, ec="#666666", hatch="///", label="unobservable: entering is silent"))
     if problem.workspace.rows is not None:
         handles.append(Patch(fc=OBSTACLE_COLOUR, ec=OBSTACLE_COLOUR, label="obstacle"))
     return handles
@@ -310,6 +219,10 @@ def _plan_handles(problem: Problem, plan: Plan | None, markers: bool = True) -> 
     index = {r: i for i, r in enumerate(problem.robots)}
     for r in plan.robots if plan is not None else ():
         c = robot_colour(index[r.name])
+        if not r.firings:
+            handles.append(Line2D([], [], ls="", marker="o", ms=12, mfc="white", mec=c, mew=2.5,
+                                  label=f"{r.name} stays in {r.start}"))
+            continue
         handles.append(Line2D([], [], color=c, lw=2.5, label=f"{r.name} path ({len(r.firings)} moves)"))
         if r.twin is not None:
             handles.append(Line2D([], [], color=c, lw=2.2, ls=(0, (3.5, 2)), label=f"{r.name} twin"))
@@ -333,9 +246,7 @@ def _plan_handles(problem: Problem, plan: Plan | None, markers: bool = True) -> 
 def _legend(cv: Canvas, styles: list[RegionStyle], plan: Plan | None, marker: float) -> None:
     problem, ax = cv.problem, cv.ax
     handles = _map_handles(problem, styles) + _plan_handles(problem, plan)
-    ws = problem.workspace
-    wide = ws.rows is not None and ws.cols is not None and ws.cols / ws.rows > 1.6
-    if wide:
+    if is_wide(problem):
         ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=min(4, len(handles)),
                   fontsize=8, frameon=False)
     else:
@@ -380,6 +291,7 @@ def save_panels(panels: Sequence[tuple[Problem, Plan, str]], path: str | Path, *
 
 
 def plot_title(problem: Problem, plan: Plan | None) -> str:
+    """The figure's title: scenario, map size, horizon, cost and secret robots."""
     ws = problem.workspace
     size = f"{ws.cols}x{ws.rows} map, {ws.n_cells} cells" if ws.rows is not None else f"{ws.n_cells} cells"
     if plan is None:

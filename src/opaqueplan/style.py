@@ -42,7 +42,7 @@ ROBOT_COLOURS = (
     "#000080",
     "#5d5d00",
     "#e65100",
-    "#37474f",
+    "#aa00ff",
 )
 # Regions: light fills. Visit groups take one hue each; avoid is yellow, final green.
 VISIT_COLOURS = ("#f6a04d", "#8ec5f0", "#d7a6f0", "#f09cb4", "#a6e0d6", "#c8b48c")
@@ -162,7 +162,7 @@ def observation_layout(problem: Problem) -> ObservationLayout:
             "x" if kind == "column" else "y",
             labels,
             (),
-            f"the intruder sees the {kind} a robot moves into (e1 ... e{n})",
+            f"intruder sees: the {kind} entered (e1 ... e{n})",
         )
     zones: dict[str, set[int]] = {}
     if kind == "zones":
@@ -174,12 +174,12 @@ def observation_layout(problem: Problem) -> ObservationLayout:
         (lab, frozenset(cells), ZONE_COLOURS[i % len(ZONE_COLOURS)]) for i, (lab, cells) in enumerate(zones.items())
     )
     text = {
-        "cell": "the intruder sees the cell a robot moves into",
-        "none": "the intruder sees no move",
-        "zones": "the intruder sees the zone a robot moves into (moves elsewhere are silent)",
-        "per_cell": "the intruder sees the label of the cell a robot moves into",
-        "per_transition": "the intruder sees a label per move",
-    }.get(kind, f"the intruder sees the {kind} a robot moves into")
+        "cell": "intruder sees: the cell entered",
+        "none": "intruder sees: no move",
+        "zones": "intruder sees: the zone entered (else nothing)",
+        "per_cell": "intruder sees: the label of the cell entered",
+        "per_transition": "intruder sees: a label per move",
+    }.get(kind, f"intruder sees: the {kind} entered")
     return ObservationLayout(kind, None, (), listed, text)
 
 
