@@ -14,6 +14,7 @@ from .engines import SolveOptions, get_engine
 from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
+from .secrecy import STRONG_ENGINES, is_plain, require_engine
 from .verify import VerificationReport, verify
 
 
@@ -25,6 +26,8 @@ def pick_engine(problem: Problem, engine: str) -> str:
     """
     if engine != "auto":
         return engine
+    if not is_plain(problem) and STRONG_ENGINES:
+        return "search" if "search" in STRONG_ENGINES else STRONG_ENGINES[0]
     from .engines import ENGINES
     from .engines.search import fits
 
@@ -53,7 +56,9 @@ def solve(
     options = options or SolveOptions(**option_values)
     if horizon is not None:
         problem = problem.replace(horizon=horizon)
-    eng = get_engine(pick_engine(problem, engine))
+    name = pick_engine(problem, engine)
+    require_engine(problem, name)
+    eng = get_engine(name)
     check_support(problem, eng)
     return _run(problem, eng, options)
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import InfeasibleError, LimitError, ScenarioError
+from .errors import EngineError, InfeasibleError, LimitError, ScenarioError
 from .files import shorten
 from .plan import Plan
 from .problem import Problem
@@ -59,6 +59,28 @@ def _differ(errors: list[str], what: str, claimed: Any, actual: Any) -> None:
     errors.append(f"{what}: the plan says {shorten(claimed)}, the verifier finds {shorten(actual)}")
 
 
+def _twin_claims(problem: Problem, r: Any, rd: dict, who: str, errors: list[str]) -> None:
+    """The start, final cell and firings a file claims for each twin (``twin``, or the list ``twins``)."""
+    if "twins" in rd:
+        claimed, keys = rd["twins"], [f"{who}.twins[{i}]" for i in range(len(rd["twins"]))]
+    elif "twin" in rd:
+        claimed, keys = [rd["twin"]], [f"{who}.twin"]
+    else:
+        return
+    for i, (twin, key) in enumerate(zip(claimed, keys)):
+        actual = r.twins[i] if i < len(r.twins) else None
+        if not isinstance(twin, dict):
+            _differ(errors, key, twin, "an object with a path")
+        elif actual is None:
+            errors.append(f"{key}: a twin needs a 'path'")
+        else:
+            for part, value in (("start", actual.start), ("final", actual.final)):
+                if part in twin and _cell(problem, twin[part]) != value:
+                    _differ(errors, f"{key}.{part}", twin[part], value)
+            if "firings" in twin and twin["firings"] != list(actual.firings):
+                _differ(errors, f"{key}.firings", twin["firings"], list(actual.firings))
+
+
 def claim_errors(problem: Problem, plan: Plan, report: Any) -> list[str]:
     """Every claim of ``plan.claims`` (the file's JSON) that ``report`` and the paths contradict."""
     data: dict[str, Any] = plan.claims
@@ -81,17 +103,7 @@ def claim_errors(problem: Problem, plan: Plan, report: Any) -> list[str]:
                 _differ(errors, f"{who}.{key}", rd[key], actual)
         if "secret" in rd and rd["secret"] is not r.secret:
             _differ(errors, f"{who}.secret", rd["secret"], r.secret)
-        twin = rd.get("twin")
-        if twin is not None and not isinstance(twin, dict):
-            _differ(errors, f"{who}.twin", twin, "an object with a path")
-        elif twin is not None and r.twin is not None:
-            for key, actual in (("start", r.twin.start), ("final", r.twin.final)):
-                if key in twin and _cell(problem, twin[key]) != actual:
-                    _differ(errors, f"{who}.twin.{key}", twin[key], actual)
-            if "firings" in twin and twin["firings"] != list(r.twin.firings):
-                _differ(errors, f"{who}.twin.firings", twin["firings"], list(r.twin.firings))
-        elif twin is not None:
-            errors.append(f"{who}.twin: a twin needs a 'path'")
+        _twin_claims(problem, r, rd, who, errors)
         for key, found in (("intruder_estimate", report.estimates), ("untimed_estimate", report.untimed_estimates)):
             if key in rd:
                 actual = list(found[r.name]) if r.name in found else None
@@ -106,6 +118,12 @@ def claim_errors(problem: Problem, plan: Plan, report: Any) -> list[str]:
                 if block.get(key) != actual.get(key):
                     _differ(errors, f"verification.{key}", block.get(key), actual.get(key))
                     break
+    plain = data.get("cost_without_secrecy")
+    if isinstance(plain, (int, float)) and not isinstance(plain, bool) and plain > report.cost + 1e-6:
+        errors.append(
+            f"cost_without_secrecy: the plan claims {plain:g}, above its own cost {report.cost:g} "
+            "(secrecy never makes a plan cheaper)"
+        )
     stats = data.get("stats")
     if isinstance(stats, dict):
         bound = stats.get("bound")
@@ -137,6 +155,8 @@ def check_optimal(problem: Problem, plan: Plan) -> tuple[str | None, str]:
         return f"status: the plan says optimal, but the search engine proves there is no plan {where}", ""
     except LimitError:
         return None, "status optimal: not checked (the search engine stopped at a limit)"
+    except EngineError:
+        return None, "status optimal: not checked (the search engine does not plan this problem)"
     if best.cost < plan.cost - 1e-6 * max(1.0, abs(best.cost)):
         return f"status: the plan says optimal at cost {plan.cost:g}, but cost {best.cost:g} is possible {where}", ""
     return None, f"status optimal: checked, the search engine's least cost {where} is {best.cost:g}"

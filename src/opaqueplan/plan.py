@@ -13,15 +13,22 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import ScenarioError
 from .files import read_text, shorten
 from .problem import Problem
+from .secrecy import shorten_cells
 from .style import compress as _compress
 
 STATUSES = ("optimal", "feasible", "interrupted", "infeasible", "time_limit", "error")
-_PLAN_KEYS = frozenset({"status", "cost", "horizon", "engine", "hide", "robots", "stats", "verification"})
+_PLAN_KEYS = frozenset(
+    {"status", "cost", "horizon", "engine", "hide", "robots", "stats", "verification", "cost_without_secrecy",
+     "cost_without_secrecy_note"}
+)
 _ROBOT_KEYS = frozenset(
-    {"start", "path", "xy", "map_xy", "firings", "final", "secret", "twin", "intruder_estimate", "untimed_estimate"}
+    {"start", "path", "xy", "map_xy", "firings", "final", "secret", "twin", "twins", "intruder_estimate",
+     "untimed_estimate"}
 )
 
 
@@ -68,11 +75,16 @@ class RobotPlan:
     path: tuple[str, ...]
     firings: tuple[str, ...]
     secret: bool = False
-    twin: TwinPlan | None = None
+    twins: tuple[TwinPlan, ...] = ()
     intruder_estimate: tuple[str, ...] | None = None
     untimed_estimate: tuple[str, ...] | None = None
     xy: tuple[tuple[int, int], ...] | None = None  # grid [x, y] of each marking
     map_xy: tuple[tuple[float, float], ...] | None = None  # metres in the map frame (ROS maps)
+
+    @property
+    def twin(self) -> TwinPlan | None:
+        """The first twin (the only one under the paper's notion, k = 2)."""
+        return self.twins[0] if self.twins else None
 
     @property
     def start(self) -> str:
@@ -111,6 +123,9 @@ class Plan:
     report: Any = field(default=None, compare=False)  # VerificationReport, set after verifying
     # The file a plan was read from, as parsed JSON: the verifier checks every claim it makes.
     claims: Any = field(default=None, compare=False, repr=False)
+    #: least cost of the same task without secrecy (the price of secrecy is ``cost - plain_cost``)
+    plain_cost: float | None = None
+    plain_note: str | None = None
 
     def robot(self, name: str) -> RobotPlan:
         for r in self.robots:
@@ -125,13 +140,16 @@ class Plan:
         problem: Problem,
         horizon: int,
         paths: Sequence[Sequence[int]],
-        twins: dict[int, Sequence[int]],
+        twins: dict[int, Sequence[int] | Sequence[Sequence[int]]],
         *,
         status: str,
         engine: str,
         stats: SolveStats | None = None,
     ) -> Plan:
-        """Build a plan from per-robot place-index paths (2h+1 each)."""
+        """Build a plan from per-robot place-index paths (2h+1 each).
+
+        ``twins[j]`` is robot j's twin path, or a list of its k - 1 twin paths.
+        """
         net = problem.net
         robots = []
         cost = 0.0
@@ -139,17 +157,21 @@ class Plan:
             path = tuple(int(c) for c in paths[j])
             fired = _fired(net, path)
             cost += float(sum(problem.weights[t] for t in fired))
-            twin = None
-            if j in twins:
-                tp = tuple(int(c) for c in twins[j])
-                twin = TwinPlan(tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp)))
+            given = twins.get(j, ())
+            if len(given) and not isinstance(given[0], (list, tuple, np.ndarray)):
+                given = [given]  # one twin path
+            twin = []
+            for tw in given:
+                tp = tuple(int(c) for c in tw)
+                twin_fired = tuple(net.transitions[t] for t in _fired(net, tp))
+                twin.append(TwinPlan(tuple(net.places[c] for c in tp), twin_fired))
             robots.append(
                 RobotPlan(
                     name=name,
                     path=tuple(net.places[c] for c in path),
                     firings=tuple(net.transitions[t] for t in fired),
                     secret=name in problem.secret,
-                    twin=twin,
+                    twins=tuple(twin),
                     **_points(problem, path),
                 )
             )
@@ -187,18 +209,25 @@ class Plan:
                 d["map_xy"] = [list(p) for p in r.map_xy]  # metres, frame "map"
             if r.secret:
                 d["secret"] = True
-                if r.twin is not None:
-                    d["twin"] = {
-                        "path": list(r.twin.path),
-                        "firings": list(r.twin.firings),
-                        "start": r.twin.start,
-                        "final": r.twin.final,
-                    }
+                if r.twins:
+                    twins = [
+                        {"path": list(t.path), "firings": list(t.firings), "start": t.start, "final": t.final}
+                        for t in r.twins
+                    ]
+                    # one twin (k = 2) keeps the format plans always had; k - 1 > 1 twins are a list
+                    if len(twins) == 1:
+                        d["twin"] = twins[0]
+                    else:
+                        d["twins"] = twins
                 if r.intruder_estimate is not None:
                     d["intruder_estimate"] = list(r.intruder_estimate)
                 if r.untimed_estimate is not None:
                     d["untimed_estimate"] = list(r.untimed_estimate)
             out["robots"][r.name] = d
+        if self.plain_cost is not None:
+            out["cost_without_secrecy"] = self.plain_cost
+        if self.plain_note is not None:
+            out["cost_without_secrecy_note"] = self.plain_note
         if self.stats is not None:
             out["stats"] = {k: _json_value(v) for k, v in asdict(self.stats).items()}
         if self.report is not None:
@@ -244,19 +273,14 @@ class Plan:
                 raise ScenarioError(f"{source}: robots.{name}.{shorten(unknown[0])[1:-1]}: unknown key")
             start = problem.starts[problem.robots.index(name)]
             path = _read_path(rd, net, problem, start, horizon, f"{source}: robots.{name}")
-            twin = None
-            if isinstance(rd.get("twin"), dict) and "path" in rd["twin"]:
-                tp = _cells(rd["twin"]["path"], problem, f"{source}: robots.{name}.twin.path")
-                twin = TwinPlan(
-                    tuple(net.places[c] for c in tp), tuple(net.transitions[t] for t in _fired(net, tp, strict=False))
-                )
+            twins = _read_twins(rd, problem, f"{source}: robots.{name}")
             robots.append(
                 RobotPlan(
                     name=name,
                     path=tuple(net.places[c] for c in path),
                     firings=tuple(net.transitions[t] for t in _fired(net, path, strict=False)),
                     secret=name in problem.secret,
-                    twin=twin,
+                    twins=twins,
                     **_points(problem, path),
                 )
             )
@@ -286,6 +310,8 @@ class Plan:
     def summary(self) -> str:
         """A readable text summary: per robot firings, path, final cell; twins and estimates."""
         head = f"status {self.status}, cost {self.cost:g}"
+        if self.plain_cost is not None:
+            head += f" (secrecy adds {self.cost - self.plain_cost:g})"
         stats = self.stats
         if self.status != "optimal" and stats is not None and stats.gap is not None:
             if math.isfinite(stats.gap):
@@ -303,13 +329,17 @@ class Plan:
                 lines.append(f"  in the map frame (m): {' '.join(pts)}")
             elif r.xy is not None:
                 lines.append(f"  at [x, y]: {' '.join(_compress([f'[{x}, {y}]' for x, y in r.xy]))}")
-            if r.twin is not None:
+            for i, t in enumerate(r.twins):
                 what = "final" if self.hide == "final" else "start"
-                cell = r.twin.final if self.hide == "final" else r.twin.start
-                lines.append(f"  twin ({what} {cell}): {' '.join(_compress(r.twin.path))}")
+                cell = t.final if self.hide == "final" else t.start
+                label = "twin" if len(r.twins) == 1 else f"twin {i + 1}"
+                lines.append(f"  {label} ({what} {cell}): {' '.join(_compress(t.path))}")
             if r.intruder_estimate is not None:
                 what = "final cell" if self.hide == "final" else "start cell"
-                lines.append(f"  intruder's estimate of its {what}: {{{', '.join(r.intruder_estimate)}}}")
+                lines.append(f"  intruder's estimate of its {what}: {shorten_cells(r.intruder_estimate)}")
+            level = getattr(self.report, "secrecy", {}).get(r.name) if self.report is not None else None
+            if level is not None:
+                lines.append(f"  {level.line()}")
             if r.untimed_estimate is not None and r.untimed_estimate != r.intruder_estimate:
                 lines.append(f"  (from the label word alone, untimed: {{{', '.join(r.untimed_estimate)}}})")
         return "\n".join(lines)
@@ -371,6 +401,30 @@ def _cells(seq: Any, problem: Problem, key: str) -> list[int]:
     if not isinstance(seq, list) or not seq:
         raise ScenarioError(f"{key}: expected a list of cells, got {shorten(seq)}")
     return [problem.workspace.resolve(c, key=key) for c in seq]
+
+
+def _read_twins(rd: dict, problem: Problem, key: str) -> tuple[TwinPlan, ...]:
+    """``twins`` (a list, k - 1 of them) or, in plans with one twin, ``twin``."""
+    net = problem.net
+    if "twins" in rd and "twin" in rd:
+        raise ScenarioError(f"{key}: give 'twin' (one) or 'twins' (a list), not both")
+    if "twins" in rd:
+        given, where = rd["twins"], f"{key}.twins"
+        if not isinstance(given, list):
+            raise ScenarioError(f"{where}: expected a list of twins, got {given!r}")
+    elif isinstance(rd.get("twin"), dict):
+        given, where = [rd["twin"]], f"{key}.twin"
+    else:
+        return ()
+    out = []
+    for i, t in enumerate(given):
+        at = where if where.endswith(".twin") else f"{where}[{i}]"
+        if not isinstance(t, dict) or "path" not in t:
+            raise ScenarioError(f"{at}: expected an object with a 'path', got {t!r}")
+        tp = _cells(t["path"], problem, f"{at}.path")
+        fired = tuple(net.transitions[x] for x in _fired(net, tp, strict=False))
+        out.append(TwinPlan(tuple(net.places[c] for c in tp), fired))
+    return tuple(out)
 
 
 def _read_path(rd: dict, net, problem: Problem, start: int, horizon: int, key: str) -> list[int]:

@@ -25,6 +25,7 @@ from .errors import ScenarioError
 from .files import shorten
 from .observation import ObservationModel
 from .petrinet import LabeledPetriNet
+from .secrecy import Secrecy, resolve
 from .spec import Atom, Formula, Fragment, Not, atoms, conjuncts, paper_fragment, parse
 from .workspace import Workspace
 
@@ -92,6 +93,8 @@ class Problem:
     weights: np.ndarray = field(default=None, repr=False)  # type: ignore[assignment]
     max_horizon: int | None = None
     collisions: frozenset[str] = frozenset()
+    secrecy: Mapping[str, Secrecy] = field(default_factory=lambda: MappingProxyType({}))
+    knows_task: bool = False
 
     @classmethod
     def create(
@@ -102,15 +105,24 @@ class Problem:
         task: str | Formula = "true",
         *,
         observation: ObservationModel | None = None,
-        secret: Sequence[str] = (),
+        secret: Sequence[str] | Mapping[str, Mapping[str, object] | None] = (),
         hide: str = "final",
+        k: int = 2,
+        spread: float | None = None,
+        sensitive: Sequence[str] = (),
+        knows_task: bool = False,
         horizon: int | None = None,
         weights: Mapping[str, float] | None = None,
         name: str = "scenario",
         max_horizon: int | None = None,
         collisions: object = DEFAULT_COLLISIONS,
     ) -> Problem:
-        """Validate Python values into a Problem; errors name the scenario key."""
+        """Validate Python values into a Problem; errors name the scenario key.
+
+        ``secret`` lists the secret robots, or maps each to its own ``k`` /
+        ``spread`` / ``sensitive``; the keyword values apply to the others
+        (see :mod:`opaqueplan.secrecy`).
+        """
         observation = observation or ObservationModel("column")
         if not robots:
             raise ScenarioError("robots: at least one robot is needed")
@@ -132,11 +144,18 @@ class Problem:
         kinds = read_collisions(collisions)
         if "vertex" in kinds:
             _one_robot_per_cell(workspace, names, starts, formula, regs)
-        for s in secret:
-            if s not in names:
-                raise ScenarioError(f"security.secret: no robot named {shorten(s)} (robots: {', '.join(names)})")
-        if len(set(secret)) != len(secret):
-            raise ScenarioError(f"security.secret: a robot is listed twice in {shorten(list(secret))}")
+        levels = resolve(
+            secret,
+            k=k,
+            spread=spread,
+            sensitive=sensitive,
+            robots=names,
+            regions=regs,
+            n_cells=workspace.n_cells,
+            has_coords=workspace.coords is not None,
+        )
+        if not isinstance(knows_task, bool):
+            raise ScenarioError(f"security.intruder.knows_task: must be true or false, got {shorten(knows_task)}")
         if hide not in HIDE_MODES:
             raise ScenarioError(f"security.hide: unknown mode {shorten(hide)} (use final or initial)")
         for what, h in (("horizon", horizon), ("max_horizon", max_horizon)):
@@ -166,12 +185,14 @@ class Problem:
             starts=starts,
             regions=MappingProxyType(regs),
             task=formula,
-            secret=tuple(secret),
+            secret=tuple(levels),
             hide=hide,
             horizon=horizon,
             weights=w,
             max_horizon=max_horizon,
             collisions=kinds,
+            secrecy=MappingProxyType(levels),
+            knows_task=knows_task,
         )
 
     def replace(self, **changes) -> Problem:
@@ -181,6 +202,10 @@ class Problem:
     @property
     def n_robots(self) -> int:
         return len(self.robots)
+
+    def secrecy_of(self, robot: str) -> Secrecy:
+        """The requirement on secret robot ``robot`` (the paper's, k = 2, unless the scenario says more)."""
+        return self.secrecy.get(robot, Secrecy())
 
     @cached_property
     def secret_index(self) -> tuple[int, ...]:

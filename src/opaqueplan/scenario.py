@@ -23,7 +23,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, StrictInt, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, StrictBool, StrictInt, ValidationError, field_validator
 
 from .errors import ScenarioError
 from .files import read_text, shorten
@@ -87,9 +87,18 @@ class ScenRobots(_Strict):
     goals: bool = False
 
 
+class IntruderSpec(_Strict):
+    knows_task: StrictBool = False
+
+
 class SecuritySpec(_Strict):
-    secret: list[str] = []
+    # a list of names, or robot -> its own k / spread / sensitive (checked by Problem.create)
+    secret: list[str] | dict[str, Any] = []
     hide: str = "final"
+    k: Any = 2
+    spread: Any = None
+    sensitive: Any = None
+    intruder: IntruderSpec = IntruderSpec()
 
 
 class ScenarioSpec(_Strict):
@@ -332,6 +341,10 @@ def build(spec: ScenarioSpec, base: Path) -> Problem:
         observation=obs,
         secret=spec.security.secret,
         hide=spec.security.hide,
+        k=spec.security.k,
+        spread=spec.security.spread,
+        sensitive=spec.security.sensitive,
+        knows_task=spec.security.intruder.knows_task,
         horizon=None if spec.horizon == "auto" else spec.horizon,
         weights=spec.weights,
         name=spec.name,

@@ -34,7 +34,64 @@ from .observation import natural_key
 from .petrinet import LabeledPetriNet
 from .plan import Plan
 from .problem import Problem
+from .secrecy import blocked_cells, distance, scale, shorten_cells
 from .spec import evaluate
+
+
+@dataclass(frozen=True)
+class SecrecyReport:
+    """What the intruder knows about one secret robot, against what the scenario asks.
+
+    ``cells`` is the estimate (hidden cells of every alternative), ``others``
+    how many of them are not the robot's own, ``max_distance`` the largest
+    distance from the true cell to one of them (None without coordinates).
+    """
+
+    robot: str
+    cells: tuple[str, ...]
+    true_cell: str
+    others: int
+    max_distance: float | None
+    unit: str
+    k: int = 2
+    spread: float | None = None
+    sensitive: tuple[str, ...] = ()
+    knows_task: bool = False
+    failures: tuple[str, ...] = ()
+
+    @property
+    def hidden(self) -> bool:
+        return not self.failures
+
+    def line(self) -> str:
+        """One line for the summary, e.g. ``r1: hidden among 4 cells, up to 6.0 m away; no sign it entered V``."""
+        n = len(self.cells)
+        if self.hidden:
+            text = f"{self.robot}: hidden among {n} cells"
+        else:
+            text = f"{self.robot}: NOT hidden as required (estimate of {n} cell{'s' if n != 1 else ''})"
+        if self.max_distance is not None and self.others:
+            text += f", up to {self.max_distance:.1f} {self.unit} away"
+        if self.sensitive:
+            regions = ", ".join(self.sensitive)
+            text += f"; no sign it entered {regions}" if self.others else f"; no innocent explanation avoids {regions}"
+        return text
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "estimate": list(self.cells),
+            "size": len(self.cells),
+            "true_cell": self.true_cell,
+            "other_cells": self.others,
+            "max_distance": self.max_distance,
+            "unit": self.unit,
+            "k": self.k,
+            "spread": self.spread,
+            "sensitive": list(self.sensitive),
+            "knows_task": self.knows_task,
+            "hidden": self.hidden,
+            "failures": list(self.failures),
+        }
 
 
 @dataclass(frozen=True)
@@ -50,6 +107,7 @@ class VerificationReport:
     estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
     untimed_estimates: dict[str, tuple[str, ...]] = field(default_factory=dict)
     conflict: Any = None  # the first Conflict between two robots, if any
+    secrecy: dict[str, SecrecyReport] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -62,6 +120,7 @@ class VerificationReport:
             "final_regions": list(self.final_regions),
             "intruder_estimates": {k: list(v) for k, v in self.estimates.items()},
             "untimed_estimates": {k: list(v) for k, v in self.untimed_estimates.items()},
+            "secrecy": {k: v.to_dict() for k, v in self.secrecy.items()},
         }
 
 
@@ -108,14 +167,23 @@ def observations(net: LabeledPetriNet, path: Sequence[int]) -> list[int | None]:
     return out
 
 
-def timed_estimate(net: LabeledPetriNet, obs: Sequence[int | None], known: int, hide: str) -> set[int]:
-    """Cells consistent with the per-sub-step observations ``obs``.
+def timed_estimate(
+    net: LabeledPetriNet,
+    obs: Sequence[int | None],
+    known: int,
+    hide: str,
+    avoid: frozenset[int] = frozenset(),
+    avoid_later: frozenset[int] = frozenset(),
+) -> set[int]:
+    """Hidden cells of the alternatives: trajectories with the per-sub-step observations ``obs``.
 
     ``hide='final'``: final cells reachable from the known start ``known``;
     ``hide='initial'``: start cells from which the known final cell ``known`` is reached.
+    Alternatives never occupy a cell of ``avoid`` (at any marking) nor of
+    ``avoid_later`` (at markings 1..2h).
     """
     forward = hide == "final"
-    return _estimates(net, obs, known, forward)[-1]
+    return _estimates(net, obs, known, forward, avoid, avoid_later)[-1]
 
 
 def estimate_prefixes(net: LabeledPetriNet, obs: Sequence[int | None], start: int) -> list[set[int]]:
@@ -123,9 +191,22 @@ def estimate_prefixes(net: LabeledPetriNet, obs: Sequence[int | None], start: in
     return _estimates(net, obs, start, True)
 
 
-def _estimates(net: LabeledPetriNet, obs: Sequence[int | None], known: int, forward: bool) -> list[set[int]]:
+def _estimates(
+    net: LabeledPetriNet,
+    obs: Sequence[int | None],
+    known: int,
+    forward: bool,
+    avoid: frozenset[int] = frozenset(),
+    avoid_later: frozenset[int] = frozenset(),
+) -> list[set[int]]:
     moves = _moves(net, forward)
-    cells = {known}
+    last = len(obs)
+    banned = avoid | avoid_later
+
+    def keep(cells: set[int], marking: int) -> set[int]:
+        return cells - (banned if marking >= 1 else avoid)
+
+    cells = keep({known}, 0 if forward else last)
     out = [cells]
     steps = range(len(obs)) if forward else range(len(obs) - 1, -1, -1)
     for k in steps:
@@ -134,6 +215,7 @@ def _estimates(net: LabeledPetriNet, obs: Sequence[int | None], known: int, forw
             cells = cells | _step(moves, cells, -1)
         elif obs[k] is not None:  # even: an observable move (silence means the robot stayed)
             cells = _step(moves, cells, obs[k])
+        cells = keep(cells, substep if forward else k)
         out.append(cells)
     return out
 
@@ -210,25 +292,25 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
 
     estimates: dict[str, tuple[str, ...]] = {}
     untimed: dict[str, tuple[str, ...]] = {}
-    what = "final cell" if problem.hide == "final" else "start cell"
+    secrecy: dict[str, SecrecyReport] = {}
     for r in plan.robots:
         if r.name not in problem.secret or len(paths[r.name]) != 2 * h + 1:
             continue
         path = paths[r.name]
-        obs = observations(net, path) if (all((a, b) in net.move for a, b in zip(path, path[1:]) if a != b)) else None
-        if obs is None:
+        if not all((a, b) in net.move for a, b in zip(path, path[1:]) if a != b):
             continue
-        known = path[0] if problem.hide == "final" else path[-1]
-        est = timed_estimate(net, obs, known, problem.hide)
+        obs = observations(net, path)
+        known, true = (path[0], path[-1]) if problem.hide == "final" else (path[-1], path[0])
+        avoid, later = blocked_cells(problem, r.name)
+        est = timed_estimate(net, obs, known, problem.hide, avoid, later)
         estimates[r.name] = _sorted_cells(net, est)
         word = [o for o in obs if o is not None]
         untimed[r.name] = _sorted_cells(net, untimed_estimate(net, word, known, problem.hide))
-        if len(est) < 2:
-            errors.append(
-                f"{r.name}: the intruder knows {r.name}'s {what}: its estimate is {{{', '.join(estimates[r.name])}}}"
-            )
-        if r.twin is not None:
-            _check_twin(problem, r.name, path, [ws.index[c] for c in r.twin.path], obs, errors)
+        secrecy[r.name] = rep = _secrecy_report(problem, r.name, true, est)
+        errors.extend(rep.failures)
+        if r.twins:
+            twins = [[ws.index[c] for c in t.path] for t in r.twins]
+            _check_twins(problem, r.name, path, twins, obs, (avoid, later), errors)
 
     report = VerificationReport(
         ok=not errors,
@@ -240,6 +322,7 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
         estimates=estimates,
         untimed_estimates=untimed,
         conflict=conflict,
+        secrecy=secrecy,
     )
     if plan.claims is None:
         return report
@@ -249,9 +332,106 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
     return replace(report, ok=not errors, errors=tuple(errors))
 
 
-def _check_twin(problem: Problem, name: str, path: list[int], twin: list[int], obs, errors: list[str]) -> None:
+def _secrecy_report(problem: Problem, name: str, true: int, est: set[int]) -> SecrecyReport:
+    """Size, reach and innocence of ``name``'s estimate, and the requirements it misses."""
+    net, ws = problem.net, problem.workspace
+    level = problem.secrecy_of(name)
+    what = "final cell" if problem.hide == "final" else "start cell"
+    cells = _sorted_cells(net, est)
+    others = est - {true}
+    far = max((distance(ws, true, c) for c in others), default=0.0) if ws.coords is not None else None
+    unit = scale(ws)[1]
+    failures: list[str] = []
+    shown = shorten_cells(cells)
+    start = problem.starts[problem.robots.index(name)]
+    inside = [rn for rn in level.sensitive if start in problem.regions[rn]]
+    if inside and problem.hide == "final":
+        failures.append(f"{name}: starts in sensitive region {inside[0]}, so no innocent explanation exists")
+    elif len(others) < level.k - 1:
+        if level.plain and not problem.knows_task:
+            failures.append(f"{name}: the intruder knows {name}'s {what}: its estimate is {shown}")
+        else:
+            why = _restriction(problem, level)
+            failures.append(
+                f"{name}: the intruder's estimate of {name}'s {what} is {shown}{why}: "
+                f"{len(others)} other cell{'s' if len(others) != 1 else ''}, k = {level.k} needs {level.k - 1}"
+            )
+    if level.spread is not None and others and (far or 0.0) < level.spread - 1e-9:
+        failures.append(
+            f"{name}: every cell of {name}'s estimate lies within {far:.1f} {unit} of its {what}; "
+            f"spread {level.spread:g} needs one at least {level.spread:g} {unit} away"
+        )
+    return SecrecyReport(
+        robot=name,
+        cells=cells,
+        true_cell=net.places[true],
+        others=len(others),
+        max_distance=far,
+        unit=unit,
+        k=level.k,
+        spread=level.spread,
+        sensitive=level.sensitive,
+        knows_task=problem.knows_task,
+        failures=tuple(failures),
+    )
+
+
+def _restriction(problem: Problem, level) -> str:
+    parts = list(level.sensitive)
+    if problem.knows_task and problem.forbidden:
+        parts.append("the cells the task forbids")
+    return f" (its alternatives avoid {', '.join(parts)})" if parts else ""
+
+
+def _check_twins(
+    problem: Problem,
+    name: str,
+    path: list[int],
+    twins: list[list[int]],
+    obs,
+    blocked: tuple[frozenset[int], frozenset[int]],
+    errors: list[str],
+) -> None:
+    """Each twin is an alternative; their hidden cells differ pairwise and from the robot's."""
+    net, ws = problem.net, problem.workspace
+    level = problem.secrecy_of(name)
+    hidden_at = -1 if problem.hide == "final" else 0
+    ok: list[int] = []
+    for i, twin in enumerate(twins):
+        who = f"{name}'s twin" if len(twins) == 1 else f"{name}'s twin {i + 1}"
+        before = len(errors)
+        _check_twin(problem, who, name, path, twin, obs, blocked, errors)
+        if len(errors) == before:
+            ok.append(twin[hidden_at])
+    if len(ok) < len(twins):
+        return
+    seen: dict[int, int] = {}
+    for i, c in enumerate(ok):
+        if c in seen:
+            what = "final" if problem.hide == "final" else "start"
+            errors.append(f"{name}'s twins {seen[c] + 1} and {i + 1} have the same {what} cell {net.places[c]}")
+            return
+        seen[c] = i
+    if len(ok) < level.k - 1:
+        plural = "s" if len(ok) != 1 else ""
+        errors.append(f"{name}: the plan gives {len(ok)} twin{plural}, k = {level.k} needs {level.k - 1}")
+    true = path[hidden_at]
+    spread = level.spread
+    if spread is not None and ws.coords is not None and max(distance(ws, true, c) for c in ok) < spread - 1e-9:
+        errors.append(f"{name}: no twin ends at least spread {level.spread:g} from {name}'s cell")
+
+
+def _check_twin(
+    problem: Problem,
+    who: str,
+    name: str,
+    path: list[int],
+    twin: list[int],
+    obs,
+    blocked: tuple[frozenset[int], frozenset[int]],
+    errors: list[str],
+) -> None:
     net = problem.net
-    who = f"{name}'s twin"
     if len(twin) != len(path):
         errors.append(f"{who}: the path has {len(twin)} markings, not {len(path)}")
         return
@@ -269,6 +449,11 @@ def _check_twin(problem: Problem, name: str, path: list[int], twin: list[int], o
             errors.append(f"{who}: ends in {net.places[twin[-1]]}, not in {name}'s final cell {net.places[path[-1]]}")
         if twin[0] == path[0]:
             errors.append(f"{who}: starts in {net.places[twin[0]]}, the same start as {name}")
+    avoid, later = blocked
+    for m, c in enumerate(twin):
+        if c in avoid or (m >= 1 and c in later):
+            errors.append(f"{who}: enters {net.places[c]} at marking {m}, a cell its alternatives must avoid")
+            break
     tobs = observations(net, twin)
     for k, (a, b) in enumerate(zip(obs, tobs), start=1):
         if a != b:
