@@ -2,11 +2,14 @@
 
 The oracle enumerates every timed path of every robot (wait, ε-move on odd
 sub-steps, observable move on even ones), keeps a secret robot's paths
-whose intruder estimate has two cells or more, and tries every combination
+whose intruder estimate meets the requirement, and tries every combination
 of paths across robots. Under collisions it tries every combination of
 whole paths, with its own conflict check (vertex, swap, follow; twins
-exempt). It shares nothing with the engines, so a disagreement is a bug in
-one of them.
+exempt). The estimate is found by enumeration too: the hidden cells of
+every enumerated trajectory with the same observations that avoids the
+cells alternatives must avoid (sensitive regions; the task's forbidden
+cells when the intruder knows the task). It shares nothing with the
+engines nor the verifier, so a disagreement is a bug in one of them.
 """
 
 from __future__ import annotations
@@ -18,11 +21,12 @@ import pytest
 
 import opaqueplan
 from opaqueplan.engines import ENGINES
-from opaqueplan.errors import InfeasibleError
+from opaqueplan.errors import EngineError, InfeasibleError
 from opaqueplan.observation import ObservationModel
 from opaqueplan.problem import Problem
+from opaqueplan.secrecy import STRONG_ENGINES, is_plain
 from opaqueplan.spec import evaluate, paper_fragment, parse
-from opaqueplan.verify import observations, timed_estimate
+from opaqueplan.verify import verify
 from opaqueplan.workspace import Workspace
 
 
@@ -42,16 +46,58 @@ def timed_paths(problem: Problem, start: int, h: int) -> list[tuple[int, ...]]:
     return paths
 
 
+def seen(problem: Problem, path: tuple[int, ...]) -> tuple:
+    """The label (or None) the intruder sees at each sub-step."""
+    net = problem.net
+    return tuple(None if a == b else int(net.label_id[net.move[(a, b)]]) if net.observable[net.move[(a, b)]] else None
+                 for a, b in zip(path, path[1:]))
+
+
+def hiding(problem: Problem, robot: str):
+    """A test ``path -> bool``: does the path hide ``robot`` as the scenario asks?"""
+    h, ws = problem.horizon, problem.workspace
+    level = problem.secrecy_of(robot)
+    always = set().union(*(problem.regions[r] for r in level.sensitive))
+    later = set(problem.forbidden) if problem.knows_task else set()
+
+    def innocent(p):
+        return not any(c in always or (m >= 1 and c in later) for m, c in enumerate(p))
+
+    start = problem.starts[problem.robots.index(robot)]
+    if problem.hide == "final":
+        pool = timed_paths(problem, start, h)
+    else:
+        pool = [p for s in range(ws.n_cells) for p in timed_paths(problem, s, h)]
+    estimate: dict[tuple, set[int]] = {}
+    for p in pool:
+        if innocent(p):
+            key = seen(problem, p) if problem.hide == "final" else (seen(problem, p), p[-1])
+            estimate.setdefault(key, set()).add(p[-1] if problem.hide == "final" else p[0])
+
+    def ok(path) -> bool:
+        key = seen(problem, path) if problem.hide == "final" else (seen(problem, path), path[-1])
+        true = path[-1] if problem.hide == "final" else path[0]
+        others = estimate.get(key, set()) - {true}
+        if len(others) < level.k - 1:
+            return False
+        if level.spread is not None:
+            (x0, y0) = ws.coords[true]
+            far = [((x - x0) ** 2 + (y - y0) ** 2) ** 0.5 for x, y in (ws.coords[c] for c in others)]
+            return max(far) >= level.spread
+        return True
+
+    return ok
+
+
 def robot_options(problem: Problem, j: int) -> list[tuple[tuple[int, ...], float, frozenset, frozenset]]:
     """Every allowed path of robot j with its cost and the (robot-specific too) atoms it makes true."""
     net = problem.net
     name = problem.robots[j]
     out = []
+    hides = hiding(problem, name) if name in problem.secret else None
     for path in timed_paths(problem, problem.starts[j], problem.horizon):
-        if name in problem.secret:
-            known = path[0] if problem.hide == "final" else path[-1]
-            if len(timed_estimate(net, observations(net, path), known, problem.hide)) < 2:
-                continue
+        if hides is not None and not hides(path):
+            continue
         visited = frozenset(r for r, cells in problem.regions.items() if any(c in cells for c in path[1:]))
         final = frozenset(r for r, cells in problem.regions.items() if path[-1] in cells)
         cost = sum(problem.weights[net.move[(a, b)]] for a, b in zip(path, path[1:]) if a != b)
@@ -172,6 +218,41 @@ def random_problem(seed: int) -> Problem:
     )
 
 
+def random_secure_problem(seed: int) -> Problem:
+    """A tiny random problem with at least one secret robot and some of k, spread, sensitive, knows_task."""
+    rng = random.Random(10_000 + seed)
+    base = random_problem(seed)
+    robots = {r: base.workspace.cells[s] for r, s in zip(base.robots, base.starts)}
+    regions = {r: [base.workspace.cells[c] for c in sorted(cells)] for r, cells in base.regions.items()}
+    secret = list(base.secret) or [base.robots[0]]
+    options = rng.choice(["k", "spread", "sensitive", "knows_task", "all", "per_robot"])
+    kw: dict = {}
+    n = base.workspace.n_cells
+    if options in ("k", "all"):
+        kw["k"] = min(n, rng.choice([3, 3, 4]))
+    if options in ("spread", "all"):
+        kw["spread"] = rng.choice([1.0, 1.5, 2.0])
+    if options in ("sensitive", "all"):
+        kw["sensitive"] = rng.sample(list(regions), 1)
+    if options in ("knows_task", "all") or rng.random() < 0.3:
+        kw["knows_task"] = True
+    levels: list[str] | dict = secret
+    if options == "per_robot":
+        levels = {r: {"k": min(n, rng.choice([2, 3])), "spread": rng.choice([None, 1.5])} for r in secret}
+    return Problem.create(
+        base.workspace,
+        robots=robots,
+        regions=regions,
+        task=base.task,
+        observation=base.observation,
+        secret=levels,
+        hide=base.hide,
+        horizon=base.horizon,
+        name=f"tiny-secure-{seed}",
+        **kw,
+    )
+
+
 def engine_cost(problem: Problem, engine: str) -> float | None:
     try:
         plan = opaqueplan.solve(problem, engine=engine)  # verified inside solve
@@ -182,20 +263,58 @@ def engine_cost(problem: Problem, engine: str) -> float | None:
 
 
 SEEDS = range(300)
+SECURE_SEEDS = range(200)
+
+
+def agreements(engine: str, problems) -> int:
+    """How many problems ``engine`` solved as the oracle did (or refused, when it plans no such secrecy)."""
+    checked = 0
+    for problem in problems:
+        if engine == "paper-ilp" and paper_fragment(problem.task) is None:
+            continue
+        if not is_plain(problem) and engine not in STRONG_ENGINES:
+            with pytest.raises(EngineError, match=f"engine {engine}: security"):
+                opaqueplan.solve(problem, engine=engine)
+        else:
+            expected, got = oracle(problem), engine_cost(problem, engine)
+            assert got == expected, f"{problem.name}: {engine} gives {got}, the oracle {expected} ({problem.task})"
+        checked += 1
+    return checked
 
 
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_engines_match_the_oracle(engine):
-    checked = 0
-    for seed in SEEDS:
-        problem = random_problem(seed)
-        if engine == "paper-ilp" and paper_fragment(problem.task) is None:
-            continue
-        expected = oracle(problem)
-        got = engine_cost(problem, engine)
-        assert got == expected, f"seed {seed}: {engine} gives {got}, the oracle {expected} ({problem.task})"
-        checked += 1
-    assert checked >= 150
+    assert agreements(engine, map(random_problem, SEEDS)) >= 150
+
+
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_engines_match_the_oracle_with_stronger_secrecy(engine):
+    """k, spread, sensitive regions and knows_task, alone and together, in both modes."""
+    strong = [p for p in map(random_secure_problem, SECURE_SEEDS) if not is_plain(p)]
+    assert agreements(engine, strong) >= 100
+
+
+def test_the_verifier_agrees_with_the_oracle_on_every_path():
+    """For each timed path of a secret robot, the verifier hides it exactly when the oracle does."""
+    from opaqueplan.plan import Plan
+
+    checked = {True: 0, False: 0}
+    for seed in range(60):
+        problem = random_secure_problem(seed)
+        net = problem.net
+        robot = problem.secret[0]
+        j = problem.robots.index(robot)
+        hides = hiding(problem, robot)
+        # the others wait; only the secrecy errors of the one robot matter here
+        still = [(s,) * (2 * problem.horizon + 1) for s in problem.starts]
+        for path in timed_paths(problem, problem.starts[j], problem.horizon)[:80]:
+            paths = list(still)
+            paths[j] = path
+            report = verify(problem, Plan.from_paths(problem, problem.horizon, paths, {}, status="feasible",
+                                                     engine="test"))
+            assert report.secrecy[robot].hidden == hides(path), (seed, [net.places[c] for c in path])
+            checked[hides(path)] += 1
+    assert checked[True] >= 100 and checked[False] >= 100
 
 
 def test_oracle_reproduces_the_paper():
@@ -210,6 +329,25 @@ def test_oracle_reproduces_the_paper():
 def test_oracle_generator_covers_both_outcomes():
     results = [oracle(random_problem(s)) for s in SEEDS]
     assert sum(r is None for r in results) >= 25 and sum(r is not None for r in results) >= 100
+    strong = [random_secure_problem(s) for s in SECURE_SEEDS]
+    assert {p.hide for p in strong} == {"final", "initial"}
+    results = [oracle(p) for p in strong]
+    assert sum(r is None for r in results) >= 20 and sum(r is not None for r in results) >= 50
+
+
+def test_k2_with_nothing_else_is_the_papers_notion():
+    """The oracle's k = 2 rule keeps exactly the paths whose unrestricted estimate has two cells."""
+    from opaqueplan.verify import observations, timed_estimate
+
+    for seed in range(40):
+        problem = random_problem(seed)
+        for robot in problem.secret:
+            hides = hiding(problem, robot)
+            start = problem.starts[problem.robots.index(robot)]
+            for path in timed_paths(problem, start, problem.horizon):
+                known = path[0] if problem.hide == "final" else path[-1]
+                est = timed_estimate(problem.net, observations(problem.net, path), known, problem.hide)
+                assert hides(path) == (len(est) >= 2)
 
 
 COLLISION_MODES = ("avoid", "ignore", {"follow": True}, {"swap": False}, {"vertex": True, "follow": False})

@@ -70,6 +70,28 @@ BAD = [
     ("horizon not a number", ("horizon: 4", "horizon: four"), r"horizon: must be a positive integer .*got 'four'"),
     ("unknown secret robot", ("secret: [r1]", "secret: [r3]"), r"security\.secret: no robot named 'r3'"),
     ("unknown hide mode", ("hide: final", "hide: middle"), r"security\.hide: unknown mode 'middle'"),
+    ("k below 2", ("hide: final", "hide: final, k: 1"), r"security\.k: must be at least 2 .*got 1"),
+    ("k above the free cells", ("hide: final", "hide: final, k: 17"), r"security\.k: 17 is larger than .* \(16\)"),
+    ("k not a number", ("hide: final", "hide: final, k: many"), r"security\.k: must be a whole number .*got 'many'"),
+    ("spread 0", ("hide: final", "hide: final, spread: 0"), r"security\.spread: must be a positive distance, got 0"),
+    ("spread NaN", ("hide: final", "hide: final, spread: .nan"), r"security\.spread: .*got nan"),
+    ("spread negative", ("hide: final", "hide: final, spread: -2"), r"security\.spread: .*got -2"),
+    (
+        "unknown sensitive region",
+        ("hide: final", "hide: final, sensitive: [vault]"),
+        r"security\.sensitive: unknown region 'vault' \(regions: P1",
+    ),
+    (
+        "per-robot k below 2",
+        ("secret: [r1]", "secret: {r1: {k: 0}}"),
+        r"security\.secret\.r1\.k: must be at least 2 .*got 0",
+    ),
+    ("per-robot unknown key", ("secret: [r1]", "secret: {r1: {kk: 3}}"), r"security\.secret\.r1\.kk: unknown key"),
+    (
+        "knows_task not a boolean",
+        ("hide: final", "hide: final, intruder: {knows_task: maybe}"),
+        r"security\.intruder\.knows_task: .*boolean, got 'maybe'",
+    ),
     ("unknown label model", ("labels: column", "labels: colour"), r"observation\.labels: unknown label model 'colour'"),
     ("rows 0", ("rows: 4", "rows: 0"), r"workspace\.grid\.rows: .*greater than or equal to 1, got 0"),
     (

@@ -1,0 +1,133 @@
+"""Stronger secrecy: k, spread, sensitive regions, knows_task in files, plans, the verifier, messages."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import opaqueplan
+from opaqueplan.errors import EngineError, ScenarioError
+from opaqueplan.examples import PAPER_YAML
+from opaqueplan.plan import Plan
+from opaqueplan.verify import verify
+from opaqueplan.workspace import Workspace
+
+PAPER_PLAN = {
+    "horizon": 4,
+    "robots": {"r1": {"firings": ["t3", "t17", "t18", "t15"]}, "r2": {"firings": ["t48", "t40"]}},
+}
+
+
+def paper(security: str) -> opaqueplan.Problem:
+    return opaqueplan.loads(PAPER_YAML.replace("security: {secret: [r1], hide: final}", security))
+
+
+def test_scenario_keys_reach_the_problem():
+    p = paper("security: {secret: {r1: {k: 3, spread: 2}, r2: null}, sensitive: [P5], intruder: {knows_task: true}}")
+    assert p.secret == ("r1", "r2") and p.knows_task
+    assert p.secrecy_of("r1").k == 3 and p.secrecy_of("r1").spread == 2.0 and p.secrecy_of("r1").sensitive == ("P5",)
+    assert p.secrecy_of("r2").k == 2 and p.secrecy_of("r2").spread is None and p.secrecy_of("r2").sensitive == ("P5",)
+
+
+def test_papers_plan_hides_r1_among_two_cells_two_cells_apart():
+    p = paper("security: {secret: [r1], spread: 2}")
+    report = verify(p, Plan.from_dict(PAPER_PLAN, p))
+    assert report.ok, report.errors
+    s = report.secrecy["r1"]
+    assert s.cells == ("s6", "s14") and s.others == 1 and s.max_distance == 2.0
+    assert s.line() == "r1: hidden among 2 cells, up to 2.0 cells away"
+    assert report.to_dict()["secrecy"]["r1"]["estimate"] == ["s6", "s14"]
+    away = verify(paper("security: {secret: [r1], sensitive: [P2]}"), Plan.from_dict(PAPER_PLAN, p))
+    assert away.secrecy["r1"].line() == "r1: hidden among 2 cells, up to 2.0 cells away; no sign it entered P2"
+
+
+@pytest.mark.parametrize(
+    ("security", "message"),
+    [
+        (
+            "{secret: [r1], k: 3}",
+            r"r1: the intruder's estimate of r1's final cell is \{s6, s14\}: 1 other cell, "
+            r"k = 3 needs 2",
+        ),
+        (
+            "{secret: [r1], spread: 2.5}",
+            r"r1: every cell of r1's estimate lies within 2.0 cells of its final cell; "
+            r"spread 2.5 needs one at least 2.5 cells away",
+        ),
+        (
+            "{secret: [r1], sensitive: [P3]}",
+            r"estimate of r1's final cell is \{s6\} \(its alternatives avoid P3\): "
+            r"0 other cells, k = 2 needs 1",
+        ),
+    ],
+)
+def test_the_verifier_rejects_what_the_stronger_notions_forbid(security, message):
+    p = paper(f"security: {security}")
+    report = verify(p, Plan.from_dict(PAPER_PLAN, p))
+    assert not report.ok
+    assert any(__import__("re").search(message, e) for e in report.errors), report.errors
+
+
+def test_a_sensitive_start_cannot_be_hidden():
+    p = opaqueplan.loads(
+        PAPER_YAML.replace("P6: [s11]", "P6: [s11], S: [s1]").replace(
+            "security: {secret: [r1], hide: final}", "security: {secret: [r1], sensitive: [S]}"
+        )
+    )
+    report = verify(p, Plan.from_dict(PAPER_PLAN, p))
+    assert report.secrecy["r1"].cells == ()
+    assert "r1: starts in sensitive region S, so no innocent explanation exists" in report.errors
+
+
+def test_paper_ilp_refuses_the_new_options_with_exit_2(write, cli):
+    path = write(PAPER_YAML.replace("hide: final}", "hide: final, k: 3}"))
+    with pytest.raises(EngineError, match=r"engine paper-ilp: security\.k go beyond the paper's model"):
+        opaqueplan.solve(opaqueplan.load(path), engine="paper-ilp")
+    r = cli("solve", path, "--engine", "paper-ilp")
+    assert r.code == 2 and r.err.count("\n") == 1 and "engine paper-ilp: security.k" in r.err
+
+
+def test_knows_task_without_forbidden_cells_is_the_papers_notion():
+    p = opaqueplan.loads(
+        PAPER_YAML.replace(" & !visit(P5)", "").replace("hide: final}", "intruder: {knows_task: true}}")
+    )
+    assert opaqueplan.solve(p, engine="paper-ilp").cost == 6
+
+
+def test_k_minus_1_twins_are_written_and_read_back():
+    p = paper("security: {secret: [r1], k: 2}")
+    plan = Plan.from_dict(PAPER_PLAN, p)
+    r1 = plan.robot("r1").path
+    twin = ["s1", "s1", "s5", "s5", "s9", "s9", "s13", "s13", "s14"]
+    data = json.loads(plan.to_json())
+    data["robots"]["r1"]["twins"] = [{"path": twin}, {"path": twin}]
+    back = Plan.from_dict(data, p)
+    assert [t.final for t in back.robot("r1").twins] == ["s14", "s14"] and back.robot("r1").path == r1
+    assert "r1's twins 1 and 2 have the same final cell s14" in verify(p, back).errors
+    data["robots"]["r1"]["twin"] = {"path": twin}
+    with pytest.raises(ScenarioError, match=r"robots\.r1: give 'twin' \(one\) or 'twins' \(a list\), not both"):
+        Plan.from_dict(data, p)
+    del data["robots"]["r1"]["twins"]
+    assert Plan.from_dict(data, p).robot("r1").twin.final == "s14"  # plans with one twin still read
+
+
+def test_a_spread_needs_coordinates():
+    ws = Workspace.graph(["a", "b", "c"], [("a", "b"), ("b", "c")])
+    with pytest.raises(ScenarioError, match=r"security\.spread: the workspace is a graph without coords"):
+        opaqueplan.Problem.create(
+            ws,
+            robots={"r1": "a"},
+            secret=["r1"],
+            spread=1.0,
+            horizon=2,
+            observation=opaqueplan.ObservationModel("cell"),
+        )
+
+
+def test_long_estimates_are_shortened_in_the_summary_only():
+    from opaqueplan.secrecy import shorten
+
+    cells = [f"s{i}" for i in range(1, 21)]
+    assert shorten(cells) == "{s1, s2, s3, s4, s5, s6, s7, s8, ...} (20 cells)"
+    assert shorten(cells[:3]) == "{s1, s2, s3}"
