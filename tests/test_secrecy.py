@@ -126,8 +126,8 @@ def test_a_spread_needs_coordinates():
 
 
 def test_long_estimates_are_shortened_in_the_summary_only():
-    from opaqueplan.secrecy import shorten
+    from opaqueplan.secrecy import shorten_cells
 
     cells = [f"s{i}" for i in range(1, 21)]
-    assert shorten(cells) == "{s1, s2, s3, s4, s5, s6, s7, s8, ...} (20 cells)"
-    assert shorten(cells[:3]) == "{s1, s2, s3}"
+    assert shorten_cells(cells) == "{s1, s2, s3, s4, s5, s6, s7, s8, ...} (20 cells)"
+    assert shorten_cells(cells[:3]) == "{s1, s2, s3}"

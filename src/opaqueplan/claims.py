@@ -114,7 +114,7 @@ def claim_errors(problem: Problem, plan: Plan, report: Any) -> list[str]:
         if not isinstance(block, dict):
             _differ(errors, "verification", block, "an object")
         else:
-            for key in sorted(set(block) | set(actual)):
+            for key in sorted(block):  # a key the file leaves out (older files have fewer) claims nothing
                 if block.get(key) != actual.get(key):
                     _differ(errors, f"verification.{key}", block.get(key), actual.get(key))
                     break
