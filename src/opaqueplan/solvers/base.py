@@ -58,6 +58,54 @@ class Backend(Protocol):
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult: ...
 
 
+class SolverBackend:
+    """What the backends share: the import check, the status table and the common options.
+
+    A backend names the package it needs (``module``), maps its raw statuses
+    to the project's (``statuses``; anything else is an error) and names its
+    own parameter for each option of :class:`SolverOptions` it takes
+    (``option_names``: time limit, threads, gap, seed, verbosity), then
+    implements ``solve``.
+
+    >>> class Toy(SolverBackend):
+    ...     name, module = "toy", "math"
+    ...     statuses = {"done": OPTIMAL, "stopped": TIME_LIMIT}
+    ...     option_names = {"time_limit": "limit", "seed": "seed"}
+    >>> Toy().available(), Toy().status("stopped", has_x=True), Toy().status("odd", has_x=False)
+    (True, 'feasible', 'error')
+    >>> Toy().parameters(SolverOptions(time_limit=5, params={"toy": {"extra": 1}}))
+    {'limit': 5.0, 'seed': 0, 'extra': 1}
+    """
+
+    name: str
+    module: str
+    statuses: Mapping[str, str] = {}
+    option_names: Mapping[str, str] = {}
+
+    def available(self) -> bool:
+        return importable(self.module)
+
+    def status(self, raw: str, has_x: bool) -> str:
+        """The project's status for the solver's ``raw`` one: a time limit with a solution is a result."""
+        status = self.statuses.get(raw, ERROR)
+        return FEASIBLE if status == TIME_LIMIT and has_x else status
+
+    def parameters(self, options: SolverOptions) -> dict[str, object]:
+        """The solver's parameters for ``options``: the common ones by the backend's names, then its raw ones."""
+        common = {
+            "verbose": bool(options.verbose),
+            "time_limit": None if options.time_limit is None else float(options.time_limit),
+            "threads": None if options.threads is None else int(options.threads),
+            "mip_gap": None if options.mip_gap is None else float(options.mip_gap),
+            "seed": int(options.seed),
+        }
+        out: dict[str, object] = {
+            self.option_names[k]: v for k, v in common.items() if k in self.option_names and v is not None
+        }
+        out.update(options.params.get(self.name, {}))
+        return out
+
+
 def importable(module: str) -> bool:
     """Whether ``module`` can be imported here (an optional solver's package, say)."""
     try:

@@ -14,17 +14,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import (
-    ERROR,
-    FEASIBLE,
-    INFEASIBLE,
-    OPTIMAL,
-    TIME_LIMIT,
-    SolverOptions,
-    SolverResult,
-    importable,
-    relative_gap,
-)
+from .base import ERROR, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverBackend, SolverOptions, SolverResult, relative_gap
 
 BIG = 10**9  # stands for an infinite column bound
 OBJ_DECIMALS = 6
@@ -40,11 +30,16 @@ def _integral(values: np.ndarray, what: str) -> np.ndarray:
     return values
 
 
-class CpSatBackend:
+class CpSatBackend(SolverBackend):
     name = "cpsat"
+    module = "ortools.sat.python.cp_model"
+    statuses = STATUS
+    option_names = {"time_limit": "max_time_in_seconds", "mip_gap": "relative_gap_limit", "seed": "random_seed",
+                    "verbose": "log_search_progress"}
 
-    def available(self) -> bool:
-        return importable("ortools.sat.python.cp_model")
+    def parameters(self, options: SolverOptions) -> dict[str, object]:
+        # CP-SAT's portfolio wants several workers; the number of cores is a fair default.
+        return {"num_workers": int(options.threads) if options.threads else 2, **super().parameters(options)}
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         from ortools.sat.python import cp_model
@@ -79,15 +74,7 @@ class CpSatBackend:
                 m.add_hint(xs[j], int(round(v)))
         solver = cp_model.CpSolver()
         prm = solver.parameters
-        if options.time_limit is not None:
-            prm.max_time_in_seconds = float(options.time_limit)
-        # CP-SAT's portfolio wants several workers; the number of cores is a fair default.
-        prm.num_workers = int(options.threads) if options.threads else 2
-        if options.mip_gap is not None:
-            prm.relative_gap_limit = float(options.mip_gap)
-        prm.random_seed = int(options.seed)
-        prm.log_search_progress = bool(options.verbose)
-        for key, value in options.params.get(self.name, {}).items():
+        for key, value in self.parameters(options).items():
             setattr(prm, key, value)
         callback = None
         if options.progress is not None:
@@ -104,11 +91,9 @@ class CpSatBackend:
             callback = Progress()
         code = solver.solve(m, callback)
         raw = solver.status_name(code)
-        status = STATUS.get(raw, ERROR)
         has_x = code in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+        status = self.status(raw, has_x)
         x = np.array([solver.value(v) for v in xs], dtype=float) if has_x else None
-        if status == TIME_LIMIT and has_x:
-            status = FEASIBLE
         objective = float(solver.objective_value) / scale + float(milp.offset) if has_x else None
         bound = float(solver.best_objective_bound) / scale + float(milp.offset) if has_x or code == 0 else None
         return SolverResult(

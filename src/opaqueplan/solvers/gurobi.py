@@ -13,7 +13,17 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import ERROR, FEASIBLE, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverOptions, SolverResult, importable, split_rows
+from .base import (
+    ERROR,
+    FEASIBLE,
+    INFEASIBLE,
+    OPTIMAL,
+    TIME_LIMIT,
+    SolverBackend,
+    SolverOptions,
+    SolverResult,
+    split_rows,
+)
 
 # The restricted licence that ships with the pip package.
 SIZE_LIMIT_VARS = 2000
@@ -33,11 +43,12 @@ STATUS = {  # GRB.Status code -> (name, project status)
 }
 
 
-class GurobiBackend:
+class GurobiBackend(SolverBackend):
     name = "gurobi"
-
-    def available(self) -> bool:
-        return importable("gurobipy")
+    module = "gurobipy"
+    statuses = dict(STATUS.values())
+    # the output flag goes to the environment, before it starts
+    option_names = {"time_limit": "TimeLimit", "threads": "Threads", "mip_gap": "MIPGap", "seed": "Seed"}
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         import gurobipy as gp
@@ -56,14 +67,7 @@ class GurobiBackend:
             env.setParam("OutputFlag", int(bool(options.verbose)))
             env.start()
             m = gp.Model(env=env)
-            if options.time_limit is not None:
-                m.Params.TimeLimit = float(options.time_limit)
-            if options.threads is not None:
-                m.Params.Threads = int(options.threads)
-            if options.mip_gap is not None:
-                m.Params.MIPGap = float(options.mip_gap)
-            m.Params.Seed = int(options.seed)
-            for key, value in options.params.get(self.name, {}).items():
+            for key, value in self.parameters(options).items():
                 m.setParam(key, value)
             vtype = np.where(milp.integrality, GRB.INTEGER, GRB.CONTINUOUS)
             x = m.addMVar(milp.n_cols, lb=milp.col_lower, ub=milp.col_upper, obj=milp.c, vtype=vtype)
@@ -91,11 +95,10 @@ class GurobiBackend:
             if getattr(exc, "errno", None) == 10010 or "size-limited" in str(exc):
                 raise too_big from None
             raise SolverError(f"gurobi: {exc}") from None
-        raw, status = STATUS.get(m.Status, (f"status {m.Status}", ERROR))
+        raw = STATUS[m.Status][0] if m.Status in STATUS else f"status {m.Status}"
         has_x = m.SolCount > 0
+        status = self.status(raw, has_x)
         sol = np.asarray(x.X, dtype=float) if has_x else None
-        if status == TIME_LIMIT and has_x:
-            status = FEASIBLE
         mip = bool(milp.integrality.any())
         bound = float(m.ObjBound) if mip and m.Status != 3 else None
         gap = float(m.MIPGap) if has_x and mip else (0.0 if has_x else None)

@@ -10,17 +10,7 @@ import numpy as np
 
 from ..errors import SolverError
 from ..milp import MILP
-from .base import (
-    ERROR,
-    FEASIBLE,
-    INFEASIBLE,
-    OPTIMAL,
-    TIME_LIMIT,
-    SolverOptions,
-    SolverResult,
-    importable,
-    relative_gap,
-)
+from .base import ERROR, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverBackend, SolverOptions, SolverResult, relative_gap
 
 # HighsModelStatus name -> project status; "time_limit" becomes "feasible"
 # below when an incumbent exists (a time limit with a solution is a result).
@@ -76,26 +66,19 @@ def _report_progress(h, report) -> None:
     h.cbMipInterrupt.subscribe(emit)  # polled often during the search: bound changes show here
 
 
-class HighsBackend:
+class HighsBackend(SolverBackend):
     name = "highs"
-
-    def available(self) -> bool:
-        return importable("highspy")
+    module = "highspy"
+    statuses = STATUS
+    option_names = {"verbose": "output_flag", "time_limit": "time_limit", "threads": "threads",
+                    "mip_gap": "mip_rel_gap", "seed": "random_seed"}
 
     def make(self, milp: MILP, options: SolverOptions):
         """A ``highspy.Highs`` object with the model and options passed in."""
         import highspy
 
         h = new_highs()
-        h.setOptionValue("output_flag", bool(options.verbose))
-        if options.time_limit is not None:
-            h.setOptionValue("time_limit", float(options.time_limit))
-        if options.threads is not None:
-            h.setOptionValue("threads", int(options.threads))
-        if options.mip_gap is not None:
-            h.setOptionValue("mip_rel_gap", float(options.mip_gap))
-        h.setOptionValue("random_seed", int(options.seed))
-        for key, value in options.params.get(self.name, {}).items():
+        for key, value in self.parameters(options).items():
             if h.setOptionValue(key, value) != highspy.HighsStatus.kOk:
                 raise SolverError(f"highs: cannot set option {key!r} to {value!r}")
         A = milp.A.tocsc()
@@ -134,12 +117,10 @@ class HighsBackend:
         h.run()
         elapsed = time.perf_counter() - t0
         raw = h.getModelStatus().name
-        status = STATUS.get(raw, ERROR)
         info = h.getInfo()
         has_x = info.primal_solution_status == 2  # kSolutionStatusFeasible
         x = np.asarray(h.getSolution().col_value, dtype=float) if has_x else None
-        if status == TIME_LIMIT and x is not None:
-            status = FEASIBLE
+        status = self.status(raw, x is not None)
         if status == OPTIMAL and x is None and milp.n_cols:
             status = ERROR
         mip = bool(milp.integrality.any())

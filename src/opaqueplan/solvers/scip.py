@@ -14,9 +14,9 @@ from .base import (
     INFEASIBLE,
     OPTIMAL,
     TIME_LIMIT,
+    SolverBackend,
     SolverOptions,
     SolverResult,
-    importable,
     relative_gap,
 )
 
@@ -37,11 +37,11 @@ STATUS = {
 }
 
 
-class ScipBackend:
+class ScipBackend(SolverBackend):
     name = "scip"
-
-    def available(self) -> bool:
-        return importable("pyscipopt")
+    module = "pyscipopt"
+    statuses = STATUS
+    option_names = {"time_limit": "limits/time", "mip_gap": "limits/gap", "seed": "randomization/randomseedshift"}
 
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         import pyscipopt as ps
@@ -50,12 +50,7 @@ class ScipBackend:
         m = ps.Model()
         if not options.verbose:
             m.hideOutput()
-        if options.time_limit is not None:
-            m.setParam("limits/time", float(options.time_limit))
-        if options.mip_gap is not None:
-            m.setParam("limits/gap", float(options.mip_gap))
-        m.setParam("randomization/randomseedshift", int(options.seed))
-        for key, value in options.params.get(self.name, {}).items():
+        for key, value in self.parameters(options).items():
             m.setParam(key, value)
         inf = m.infinity()
         bound = lambda v: v if np.isfinite(v) else (inf if v > 0 else -inf)  # noqa: E731
@@ -84,16 +79,14 @@ class ScipBackend:
         except Exception as exc:  # PySCIPOpt raises plain exceptions
             raise SolverError(f"scip: {exc}") from None
         raw = m.getStatus()
-        status = STATUS.get(raw, ERROR)
         has_x = m.getNSols() > 0
+        status = self.status(raw, has_x)
         x = None
         objective = None
         if has_x:
             best = m.getBestSol()
             x = np.array([m.getSolVal(best, v) for v in xs], dtype=float)
             objective = float(m.getSolObjVal(best))
-        if status == TIME_LIMIT and has_x:
-            status = FEASIBLE
         dual = float(m.getDualbound()) if status != INFEASIBLE else None
         return SolverResult(
             status=status, raw_status=raw, x=x, objective=objective, bound=dual,
