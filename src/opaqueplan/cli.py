@@ -8,7 +8,11 @@ fails the verifier (a bug: that plan is never shown).
 
 from __future__ import annotations
 
+import functools
+import inspect
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Annotated
 
@@ -32,6 +36,43 @@ JsonOpt = Annotated[Path | None, typer.Option("--json", "-o", help="Write the pl
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
 PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Draw the plan here (.png, .svg or .pdf).")]
+
+
+@dataclass(frozen=True)
+class SolveArgs:
+    """The options of every command that solves: declared once, in this order, by :func:`solve_options`."""
+
+    engine: EngineOpt = "auto"
+    horizon: HorizonOpt = None
+    time_limit: TimeOpt = None
+    solver: SolverOpt = "highs"
+    json_out: JsonOpt = None
+    plot_out: PlotOpt = None
+    force: ForceOpt = False
+    quiet: QuietOpt = False
+
+
+def solve_options(command: Callable) -> Callable:
+    """Give ``command`` the options of :class:`SolveArgs` in place of its parameter ``args: SolveArgs``.
+
+    The command's other parameters keep their places (the options are listed
+    where ``args`` stands), and it receives the options as one ``SolveArgs``.
+    """
+    hints = inspect.signature(SolveArgs, eval_str=True).parameters
+    own = inspect.signature(command, eval_str=True)
+    params = []
+    for p in own.parameters.values():
+        params += [hints[f.name] for f in fields(SolveArgs)] if p.name == "args" else [p]
+    names = [f.name for f in fields(SolveArgs)]
+
+    @functools.wraps(command)
+    def run(**values):
+        args = SolveArgs(**{name: values.pop(name) for name in names})
+        return command(args=args, **values)
+
+    run.__signature__ = own.replace(parameters=params)  # type: ignore[attr-defined]
+    run.__annotations__ = {p.name: p.annotation for p in params}
+    return run
 
 
 def _console(stderr: bool = False):
@@ -74,20 +115,17 @@ def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path
         raise ScenarioError(f"{option}: folder {str(path.parent)!r} does not exist")
 
 
-def _solve_and_show(
-    problem, engine, horizon, time_limit, solver, json_out, force, quiet, inputs, extra=None, plot_out=None
-) -> None:
+def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
     from . import api
     from .engines import SolveOptions
 
-    h = _parse_horizon(horizon)
+    engine, quiet, json_out, plot_out, force = args.engine, args.quiet, args.json_out, args.plot_out, args.force
+    h = _parse_horizon(args.horizon)
     if h == "auto":
         problem = problem.replace(horizon=None)
     elif h is not None:
         problem = problem.replace(horizon=h)
     check_output(json_out, "--json", force, inputs)
-    for opt, path in (extra or {}).items():
-        check_output(path, opt, force, inputs)
     if plot_out is not None:
         from .plot import check_format
 
@@ -102,7 +140,7 @@ def _solve_and_show(
         from .progress import ProgressPrinter
 
         progress = ProgressPrinter(_console(stderr=True))
-    options = SolveOptions(solver=solver, time_limit=time_limit, progress=progress)
+    options = SolveOptions(solver=args.solver, time_limit=args.time_limit, progress=progress)
     plan = api.solve(problem, chosen, options=options)
     if json_out is not None:
         write_text_atomic(json_out, plan.to_json() + "\n")
@@ -124,25 +162,14 @@ def _solve_and_show(
 
 
 @app.command()
-def solve(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
-    engine: EngineOpt = "auto",
-    horizon: HorizonOpt = None,
-    time_limit: TimeOpt = None,
-    solver: SolverOpt = "highs",
-    json_out: JsonOpt = None,
-    plot_out: PlotOpt = None,
-    force: ForceOpt = False,
-    quiet: QuietOpt = False,
-) -> None:
+@solve_options
+def solve(scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")], args: SolveArgs) -> None:
     """Find paths of least total cost that fulfil the task and hide the secret robots."""
     from .scenario import load
 
     try:
         problem = load(scenario)
-        _solve_and_show(
-            problem, engine, horizon, time_limit, solver, json_out, force, quiet, (scenario,), plot_out=plot_out
-        )
+        _solve_and_show(problem, args, (scenario,))
     except OpaqueplanError as exc:
         _fail(exc)
 
@@ -191,16 +218,10 @@ def verify(
 
 
 @app.command()
+@solve_options
 def example(
     name: Annotated[str, typer.Argument(help="paper, paper-r2, paper-both or paper-none.")] = "paper",
-    engine: EngineOpt = "auto",
-    horizon: HorizonOpt = None,
-    time_limit: TimeOpt = None,
-    solver: SolverOpt = "highs",
-    json_out: JsonOpt = None,
-    plot_out: PlotOpt = None,
-    force: ForceOpt = False,
-    quiet: QuietOpt = False,
+    args: SolveArgs = SolveArgs(),  # noqa: B008 - replaced by the options themselves (solve_options)
     show: Annotated[bool, typer.Option("--show", help="Print the scenario YAML instead of solving.")] = False,
 ) -> None:
     """Solve a built-in scenario (the paper's Example 1 and its variants)."""
@@ -215,9 +236,9 @@ def example(
             print(text, end="")
             return
         problem = loads(text, source=f"example {name}")
-        if not quiet:
+        if not args.quiet:
             _console().print(f"{name}: {EXAMPLES[name][0]}", markup=False)
-        _solve_and_show(problem, engine, horizon, time_limit, solver, json_out, force, quiet, (), plot_out=plot_out)
+        _solve_and_show(problem, args, ())
     except OpaqueplanError as exc:
         _fail(exc)
 
