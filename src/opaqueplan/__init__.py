@@ -26,6 +26,7 @@ from .petrinet import LabeledPetriNet
 from .plan import Plan, RobotPlan, SolveStats, TwinPlan
 from .problem import Problem
 from .scenario import load, loads
+from .sweeps.run import sweep
 from .verify import VerificationReport, verify
 from .workspace import Workspace
 
@@ -54,5 +55,6 @@ __all__ = [
     "loads",
     "paper_problem",
     "solve",
+    "sweep",
     "verify",
 ]

@@ -75,11 +75,11 @@ def read_movingai_scen(
 
 def read_movingai_agents(
     path: str | Path,
-    count: int,
+    count: int | None,
     key: str = "robots.from_scen",
     size: tuple[int, int] | None = None,
 ) -> list[tuple[tuple[int, int], tuple[int, int]]]:
-    """``(start, goal)`` cells ``(x, y)`` of the first ``count`` agents of a ``.scen`` file.
+    """``(start, goal)`` cells ``(x, y)`` of the first ``count`` agents of a ``.scen`` file (None: all).
 
     An agent whose start repeats an earlier agent's is skipped.
     """
@@ -106,4 +106,6 @@ def read_movingai_agents(
             agents.append((xy, goal))
         if len(agents) == count:
             return agents
+    if count is None:
+        return agents
     raise ScenarioError(f"{key}: {shorten(str(path))} has only {len(agents)} distinct start cells, {count} asked")

@@ -1,0 +1,224 @@
+"""Sweeps: case expansion, records, the price of secrecy, time limits, resuming, Dask."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from opaqueplan.errors import ScenarioError
+from opaqueplan.examples import PAPER_YAML
+from opaqueplan.sweeps.results import read_results
+from opaqueplan.sweeps.run import HOST_FIELDS, sweep
+from opaqueplan.sweeps.spec import expand, loads_sweep
+
+# Example 1 of the paper: cost 4 with no secret robot, 6 with r1 secret, 8 with both (docs/semantics.md)
+SECRET_SWEEP = """
+scenarios: [paper.yaml]
+engine: search
+axes:
+  security.secret: [0, 1, 2]
+"""
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    (tmp_path / "paper.yaml").write_text(PAPER_YAML, encoding="utf-8")
+    return tmp_path
+
+
+def cases_of(text: str, folder: Path):
+    return expand(loads_sweep(text), folder)
+
+
+def comparable(records):
+    return sorted(
+        ({k: v for k, v in r.items() if k not in HOST_FIELDS} for r in records), key=lambda r: r["config_hash"]
+    )
+
+
+def test_product_listed_cases_and_seeds(folder):
+    cases = cases_of(
+        """
+scenarios: [paper.yaml, {file: "pa*.yaml", set: {name: copy}}]
+axes: {horizon: [4, 5], engine: [search, ilp]}
+cases: [{security.secret: [r2]}, {security.secret: 2}]
+seeds: 2
+""",
+        folder,
+    )
+    assert len(cases) == 2 * 2 * 2 * 2 * 2
+    first = cases[0]
+    assert first.params == {"security.secret": ["r2"], "horizon": 4, "engine": "search", "seed": 0}
+    assert first.scenario["horizon"] == 4 and first.engine == "search" and first.seed == 0
+    both = [c for c in cases if c.params["security.secret"] == 2]
+    assert all(c.scenario["security"]["secret"] == ["r1", "r2"] for c in both)
+    assert len({c.hash for c in cases}) == len(cases)
+    # the cost without secrecy is one solve per configuration, whichever robots are secret
+    assert len({c.open_hash for c in cases}) == len(cases) // 2
+    assert cases[0].open_case().hash == cases[0].open_hash
+
+
+def test_counts_pick_the_first_robots(folder):
+    (case,) = cases_of("scenarios: [paper.yaml]\naxes: {robots.count: [1], security.secret: [1]}", folder)
+    assert case.scenario["robots"] == {"r1": "s1"}
+    assert case.scenario["security"]["secret"] == ["r1"]
+
+
+def test_seeds_draw_robots_from_the_scen_file():
+    examples = Path(__file__).parents[1] / "examples"
+    text = """
+scenarios: [{map: maps/random-32-32-10.map, scen: "maps/random-32-32-10-*.scen"}]
+axes: {robots.count: [3]}
+seeds: [0, 1]
+"""
+    a, b = cases_of(text, examples)
+    assert len(a.scenario["robots"]) == len(b.scenario["robots"]) == 3
+    assert a.scenario["robots"] != b.scenario["robots"]
+    (plain,) = cases_of(text.replace("seeds: [0, 1]", ""), examples)
+    assert plain.scenario["robots"] == {"from_scen": "maps/random-32-32-10-even-10.scen", "count": 3}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("scenarios: [paper.yaml]\naxis: {horizon: [4]}", r"axis: unknown key"),
+        ("scenarios: [paper.yaml]\naxes: {security.kk: [2]}", r"security\.kk: unknown key \(in paper\.yaml"),
+        ("scenarios: [paper.yaml]\naxes: {horizon: [0]}", r"horizon: must be a positive integer or 'auto', got 0"),
+        ("scenarios: [paper.yaml]\naxes: {security.secret: [3]}", r"security\.secret: expected a count from 0 to 2"),
+        ("scenarios: [paper.yaml]\naxes: {robots.count: [0]}", r"robots\.count: expected a count from 1 to 2"),
+        ("scenarios: [paper.yaml]\naxes: {engine: [fast]}", r"engine: unknown engine 'fast'"),
+        ("scenarios: [paper.yaml]\naxes: {time_limit: [-1]}", r"time_limit: expected a positive number"),
+        ("scenarios: [nothing*.yaml]", r"scenarios\[0\]: no file matches 'nothing\*\.yaml'"),
+        ("scenarios: [paper.yaml]\naxes: {task.x: [1]}", r"task\.x: task is not a mapping"),
+        ("scenarios: []", r"scenarios: List should have at least 1 item"),
+    ],
+)
+def test_errors_name_the_key(folder, text, message):
+    with pytest.raises(ScenarioError, match=message):
+        cases_of(text, folder)
+
+
+def test_price_of_secrecy_and_failures_as_records(folder):
+    (folder / "s.yaml").write_text("cases: [{}, {workspace.obstacles: [[9, 9]]}]" + SECRET_SWEEP)
+    records = sweep(folder / "s.yaml", folder / "out.csv", workers=2)
+    solved = [(r["param.security.secret"], r["cost"], r["cost_open"], r["price"]) for r in records[:3]]
+    assert solved == [(0, 4.0, 4.0, 0.0), (1, 6.0, 4.0, 2.0), (2, 8.0, 4.0, 4.0)]
+    assert all(r["status"] == "optimal" and r["secret"] == r["param.security.secret"] for r in records[:3])
+    assert all(r["robots"] == 2 and r["engine"] == "search" and r["version"] for r in records[:3])
+    broken = records[3:]
+    assert len(broken) == 3 and all(r["status"] == "error" for r in broken)
+    assert "workspace.obstacles" in broken[0]["error"]
+    again = sweep(folder / "s.yaml", folder / "out.csv", workers=2)  # nothing left to do
+    assert comparable(again) == comparable(records)
+    assert [r["finished_at"] for r in again] == [r["finished_at"] for r in records]
+
+
+def test_parquet_and_csv_hold_the_same_records(folder):
+    (folder / "s.yaml").write_text(SECRET_SWEEP.replace("[0, 1, 2]", "[0, 1]\n  horizon: [auto, 4]"))
+    a = sweep(folder / "s.yaml", folder / "out.parquet", workers=2)
+    b = sweep(folder / "s.yaml", folder / "out.csv", workers=2)
+    assert not (folder / "out.parquet.journal").exists()
+    assert [r["param.horizon"] for r in a] == ["auto", "4", "auto", "4"]  # a column of text and numbers is text
+    assert [r["cost"] for r in a] == [r["cost"] for r in b] == [4.0, 4.0, 6.0, 6.0]
+    assert [r["horizon"] for r in a] == [r["horizon"] for r in b] == [2, 4, 4, 4]  # auto: the least horizon
+
+
+def test_an_overdue_case_is_stopped_and_the_sweep_goes_on(folder):
+    (folder / "s.yaml").write_text("grace: 0" + SECRET_SWEEP.replace("[0, 1, 2]", "[1]\n  time_limit: [0.001, 60]"))
+    records = sweep(folder / "s.yaml", folder / "out.csv", workers=1)
+    late, ok = records
+    assert late["status"] == "time_limit" and late["time_limit"] == 0.001 and late["cost"] is None
+    assert late["error"].startswith("stopped after")
+    assert ok["status"] == "optimal" and ok["cost"] == 6.0
+
+
+def test_a_killed_sweep_resumes_without_repeating_cases(folder):
+    text = SECRET_SWEEP.replace("[0, 1, 2]", "[0, 1, 2]\n  horizon: [4, 5, 6, 7, 8, 9]")
+    (folder / "s.yaml").write_text(text)
+    out = folder / "out.parquet"
+    code = f"from opaqueplan.sweeps.run import sweep; sweep({str(folder / 's.yaml')!r}, {str(out)!r}, workers=1)"
+    child = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    journal = out.with_name(out.name + ".journal")
+    while child.poll() is None and not (journal.exists() and journal.read_text().count("\n") >= 1):
+        time.sleep(0.02)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    first = read_results(out)
+    assert 1 <= len(first) < 18  # killed mid-way: some cases done, some not
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    class Counting(ThreadPoolExecutor):
+        jobs: list = []
+
+        def submit(self, fn, job, **kw):
+            self.jobs.append(job)
+            return super().submit(fn, job, **kw)
+
+    with Counting(2) as pool:
+        records = sweep(folder / "s.yaml", out, executor=pool)
+    assert len(records) == 18 and len({r["config_hash"] for r in records}) == 18
+    assert len(Counting.jobs) == 18 - len(first)  # the done cases were not run again
+    kept = {r["config_hash"]: r for r in records}
+    assert all(kept[r["config_hash"]] == r for r in first)
+    costs = {(r["param.security.secret"], r["param.horizon"]): r["cost"] for r in records}
+    assert costs[(1, 4)] == 6.0 and costs[(2, 4)] == 8.0 and costs[(0, 7)] == 4.0
+
+
+def test_a_dask_cluster_gives_the_same_records_as_the_pool(folder):
+    distributed = pytest.importorskip("distributed")
+    (folder / "s.yaml").write_text(SECRET_SWEEP.replace("[0, 1, 2]", "[0, 1, 2]\n  horizon: [4, 5]"))
+    pool = sweep(folder / "s.yaml", folder / "pool.csv", workers=2)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        dask = sweep(folder / "s.yaml", folder / "dask.csv", scheduler=cluster.scheduler_address)
+    assert len(dask) == 6 and comparable(dask) == comparable(pool)
+    assert [r["cost"] for r in dask] == [4.0, 4.0, 6.0, 6.0, 8.0, 8.0]
+
+
+def test_report_draws_the_axes_the_results_have(tmp_path):
+    from opaqueplan.sweeps.report import write_report
+    from opaqueplan.sweeps.results import ResultsFile
+
+    with ResultsFile(tmp_path / "r.parquet") as out:
+        for i, (n, s, k) in enumerate([(2, 0, 2), (2, 1, 2), (2, 1, 3), (4, 1, 3), (4, 2, 3)]):
+            solved = n == 2
+            out.add(
+                {
+                    "config_hash": str(i),
+                    "scenario": "grid.yaml",
+                    "param.robots.count": n,
+                    "param.security.k": k,
+                    "status": "optimal" if solved else "time_limit",
+                    "cost": 10.0 + s + k if solved else None,
+                    "cost_open": 10.0,
+                    "price": s + k if solved else None,
+                    "total_s": 0.5 * (i + 1),
+                    "engine": "search",
+                    "robots": n,
+                    "secret": s,
+                    "time_limit": 10,
+                }
+            )
+    files = write_report(tmp_path / "r.parquet", tmp_path / "report")
+    names = sorted(p.name for p in files)
+    assert names == [
+        "price-vs-secret-robots.png",
+        "price-vs-security-k.png",
+        "report.md",
+        "runtime-per-engine.png",
+        "success-vs-robots.png",
+    ]
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "3 optimal, 2 time_limit (5 cases)" in text
+    assert "| grid.yaml | 2 | 3 | 1 | 1 | 0 | 0 | 14 | 10 | 4 | 40 | 1.5 | - |" in text
+    assert "![success-vs-robots](success-vs-robots.png)" in text
+    with pytest.raises(ScenarioError, match="no such file"):
+        write_report(tmp_path / "none.csv", tmp_path / "report")
