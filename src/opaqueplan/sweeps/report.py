@@ -105,7 +105,7 @@ def _lines(records: list[dict[str, Any]], skip: tuple[str, ...]) -> dict[str, li
         groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
         for r in records:
             shown = [
-                f"{k.removeprefix('param.')}={r.get(k)}" if k.startswith("param.") else str(r.get(k))
+                f"{k.rsplit('.', 1)[-1]}={r.get(k)}" if k.startswith("param.") else _short(k, r.get(k))
                 for k in use
                 if len({str(x.get(k)) for x in records}) > 1 or k == "scenario"
             ]
@@ -113,6 +113,11 @@ def _lines(records: list[dict[str, Any]], skip: tuple[str, ...]) -> dict[str, li
         if len(groups) <= MAX_LINES:
             return dict(groups)
     return dict(groups)
+
+
+def _short(key: str, value: object) -> str:
+    """A scenario by its file's stem (``random-32-32-10``), anything else as it is."""
+    return Path(str(value)).stem if key == "scenario" else str(value)
 
 
 def _price_plot(plt, records: list[dict[str, Any]], column: str, label: str):
@@ -125,9 +130,11 @@ def _price_plot(plt, records: list[dict[str, Any]], column: str, label: str):
                 points[r[column]].append(r["price"])
         if points:
             xs = sorted(points)
-            ax.plot(xs, [statistics.fmean(points[x]) for x in xs], marker="o", label=name)
+            spread = [statistics.stdev(points[x]) if len(points[x]) > 1 else 0.0 for x in xs]
+            mean = [statistics.fmean(points[x]) for x in xs]
+            ax.errorbar(xs, mean, yerr=spread, marker="o", capsize=3, label=name)
     ax.set_xlabel(f"number of {label}" if column == "secret" else label)
-    ax.set_ylabel("price of secrecy (extra cost, mean)")
+    ax.set_ylabel("price of secrecy (extra cost; mean, std)")
     ax.set_title("Price of secrecy")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

@@ -27,6 +27,7 @@ HOST_FIELDS = ("build_s", "solve_s", "total_s", "peak_mem_mb", "host", "finished
 """Record fields that depend on the machine; everything else is the same on any executor."""
 
 FAILED = ("error", "time_limit")
+CONNECT_TIMEOUT = "10s"  # to reach a Dask scheduler
 
 
 def sweep(
@@ -98,7 +99,7 @@ class _DaskExecutor:
         except ImportError:
             raise ScenarioError("--scheduler: Dask is not installed; pip install 'opaqueplan[cluster]'") from None
         try:
-            self.client = Client(address, timeout="20s")
+            self.client = Client(address, timeout=CONNECT_TIMEOUT)
         except (OSError, TimeoutError, ValueError) as exc:
             raise ScenarioError(f"--scheduler: cannot reach the Dask scheduler at {address!r} ({exc})") from None
 

@@ -32,6 +32,7 @@ import glob
 import hashlib
 import itertools
 import json
+import os
 import random
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -293,7 +294,7 @@ def _bases(spec: SweepSpec, root: Path):
                 scenario: dict[str, Any] = {
                     "name": f"{Path(entry.map).stem}/{scen.stem}",
                     "workspace": {"map": entry.map},
-                    "robots": {"from_scen": scen.relative_to(root).as_posix(), "count": 1},
+                    "robots": {"from_scen": Path(os.path.relpath(scen, root)).as_posix(), "count": 1},
                 }
                 yield _with_sets(scenario, entry.set, key, scenario["name"], root)
             continue
@@ -305,7 +306,7 @@ def _bases(spec: SweepSpec, root: Path):
                 raise ScenarioError(f"{key}: cannot read {str(path)!r} as a YAML scenario") from None
             if not isinstance(data, dict):
                 raise ScenarioError(f"{key}: {str(path)!r} is not a scenario mapping")
-            label = path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
+            label = str(path) if Path(entry.file).is_absolute() else Path(os.path.relpath(path, root)).as_posix()
             yield _with_sets(data, entry.set, key, label, path.parent)
 
 
