@@ -7,7 +7,7 @@ import json
 import pytest
 
 import opaqueplan
-from opaqueplan.errors import EngineError, ScenarioError
+from opaqueplan.errors import EngineError, InfeasibleError, ScenarioError
 from opaqueplan.examples import PAPER_YAML
 from opaqueplan.plan import Plan
 from opaqueplan.verify import verify
@@ -131,3 +131,46 @@ def test_long_estimates_are_shortened_in_the_summary_only():
     cells = [f"s{i}" for i in range(1, 21)]
     assert shorten_cells(cells) == "{s1, s2, s3, s4, s5, s6, s7, s8, ...} (20 cells)"
     assert shorten_cells(cells[:3]) == "{s1, s2, s3}"
+
+
+@pytest.mark.parametrize(
+    ("security", "h", "reason"),
+    [
+        (
+            "{secret: [r1], k: 9}",
+            2,
+            "secret robot r1 needs 9 cells in the intruder's estimate, but its alternatives "
+            "reach only 6 cells within horizon 2 (from horizon 3 they reach 9)",
+        ),
+        (
+            "{secret: [r1], spread: 4.5}",
+            3,
+            "secret robot r1 cannot be hidden 4.5 cells away within horizon 3: no cell "
+            "it can end in lies that far from one its alternatives can end in at any "
+            "horizon",
+        ),
+        (
+            "{secret: [r1], sensitive: [S]}",
+            4,
+            "secret robot r1 starts in sensitive region S: every trajectory from "
+            "there enters it, so no innocent explanation exists at any horizon",
+        ),
+    ],
+)
+def test_infeasible_plans_name_the_stronger_cause(security, h, reason):
+    text = PAPER_YAML.replace("P6: [s11]", "P6: [s11], S: [s1]").replace("horizon: 4", f"horizon: {h}")
+    p = opaqueplan.loads(text.replace("security: {secret: [r1], hide: final}", f"security: {security}"))
+    with pytest.raises(InfeasibleError) as info:
+        opaqueplan.solve(p, engine="search")
+    assert reason in info.value.reasons
+
+
+def test_k3_plans_carry_two_twins_with_different_finals():
+    plan = opaqueplan.solve(paper("security: {secret: [r1], k: 3}"), engine="search")
+    r1 = plan.robot("r1")
+    assert plan.cost == 8 and len(r1.twins) == 2
+    assert len({t.final for t in r1.twins} | {r1.final}) == 3
+    assert plan.report.secrecy["r1"].line().startswith("r1: hidden among 3 cells")
+    back = Plan.from_dict(json.loads(plan.to_json()), plan_problem := paper("security: {secret: [r1], k: 3}"))
+    assert [t.final for t in back.robot("r1").twins] == [t.final for t in r1.twins]
+    assert verify(plan_problem, back).ok

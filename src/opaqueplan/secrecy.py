@@ -26,7 +26,7 @@ from .errors import EngineError, ScenarioError
 from .files import shorten
 
 #: Engines that plan with k > 2, spread, sensitive regions or an intruder who knows the task.
-STRONG_ENGINES: tuple[str, ...] = ()
+STRONG_ENGINES: tuple[str, ...] = ("search",)
 
 
 @dataclass(frozen=True)
@@ -132,6 +132,11 @@ def resolve(
             sensitive=base_sensitive if own_sensitive is None else own_sensitive,
         )
     return out
+
+
+def plain_secret(problem, robot: str) -> bool:
+    """True when secret ``robot`` needs only the paper's notion (one twin, bound by the dynamics only)."""
+    return problem.secrecy_of(robot).plain and not (problem.knows_task and problem.forbidden)
 
 
 def is_plain(problem) -> bool:

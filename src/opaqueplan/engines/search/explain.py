@@ -170,6 +170,10 @@ def explain(
             continue
         dp, slot = solver.where[j]
         name = problem.robots[j]
+        cause = secrecy_cause(problem, j, h, limit)
+        if cause is not None:
+            reasons.append(cause)
+            continue
         what = "final cell" if problem.hide == "final" else "start cell"
         hh, found = h, None
         while hh < limit and not dp.stationary:
@@ -199,6 +203,85 @@ def explain(
         if solver.stationary:
             return (f"{head}, at any horizon",)
     return (f"{head}; no horizon up to {limit} works",)
+
+
+def _reach(problem: Problem, start: int, banned: frozenset[int], avoid_start: bool, substeps: int) -> np.ndarray:
+    """Earliest sub-step at which a trajectory from ``start`` that never enters ``banned`` is in each cell."""
+    net = problem.net
+    out = np.full(net.n_places, -1, dtype=np.int64)
+    if avoid_start:
+        return out
+    out[start] = 0
+    cur, same = {start}, 0
+    for k in range(1, substeps + 1):
+        want = k % 2 == 0
+        nxt = set(cur) if k > 1 or start not in banned else set()
+        for t in range(net.n_transitions):
+            a, b = int(net.src[t]), int(net.dst[t])
+            if a in cur and bool(net.observable[t]) == want and b not in banned:
+                nxt.add(b)
+        for c in nxt:
+            if out[c] < 0:
+                out[c] = k
+        same = same + 1 if nxt == cur and k > 1 else 0
+        if same >= 2:  # nothing new at an odd and an even sub-step: nothing new ever
+            break
+        cur = nxt
+    return out
+
+
+def secrecy_cause(problem: Problem, j: int, h: int, limit: int) -> str | None:
+    """Why secret robot j cannot be hidden as asked, when a stronger requirement is the cause.
+
+    A sensitive start; k larger than the cells its alternatives can reach; a
+    spread larger than any distance between a cell the robot can end in and
+    one an alternative can end in. Each with the horizon that works, if any.
+    """
+    from ...secrecy import blocked_cells, plain_secret, scale
+
+    name = problem.robots[j]
+    if plain_secret(problem, name):
+        return None
+    level = problem.secrecy_of(name)
+    start = problem.starts[j]
+    inside = [rn for rn in level.sensitive if start in problem.regions[rn]]
+    if inside and problem.hide == "final":
+        return (f"secret robot {name} starts in sensitive region {inside[0]}: every trajectory from there "
+                "enters it, so no innocent explanation exists at any horizon")
+    if problem.hide != "final":
+        return None
+    avoid, later = blocked_cells(problem, name)
+    alt = _reach(problem, start, avoid | later, start in avoid, 2 * limit)
+    real = _reach(problem, start, problem.forbidden, False, 2 * limit)
+
+    def within(arr: np.ndarray, hh: int) -> np.ndarray:
+        return np.flatnonzero((arr >= 0) & (arr <= 2 * hh))
+
+    restricted = " that avoid " + ", ".join(level.sensitive) if level.sensitive else ""
+    if len(within(alt, h)) < level.k:
+        more = [hh for hh in range(h + 1, limit + 1) if len(within(alt, hh)) >= level.k]
+        tail = f" (from horizon {more[0]} they reach {level.k})" if more else f" ({len(within(alt, limit))} at most)"
+        return (f"secret robot {name} needs {level.k} cells in the intruder's estimate, but its alternatives"
+                f"{restricted} reach only {len(within(alt, h))} cells within horizon {h}{tail}")
+    if level.spread is not None and problem.workspace.coords is not None:
+        xy = np.asarray(problem.workspace.coords, dtype=float) * scale(problem.workspace)[0]
+
+        def farthest(hh: int) -> float:
+            a, b = xy[within(real, hh)], xy[within(alt, hh)]
+            if not len(a) or not len(b):
+                return 0.0
+            return max(float(np.hypot(*(a[i:i + 512, None, :] - b[None, :, :]).transpose(2, 0, 1)).max())
+                       for i in range(0, len(a), 512))
+
+        if farthest(h) < level.spread - 1e-9:
+            unit = scale(problem.workspace)[1]
+            more = next((hh for hh in range(h + 1, limit + 1) if farthest(hh) >= level.spread - 1e-9), None)
+            settled = max(int(real.max()), int(alt.max())) < 2 * limit - 2  # the reach stopped growing
+            tail = " at any horizon" if settled else f" up to horizon {limit}"
+            tail = f" (from horizon {more} it can)" if more else tail
+            return (f"secret robot {name} cannot be hidden {level.spread:g} {unit} away within horizon {h}: "
+                    f"no cell it can end in lies that far from one its alternatives{restricted} can end in{tail}")
+    return None
 
 
 def _forbidden_regions(problem: Problem) -> list[str]:

@@ -13,8 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...problem import Problem
+from ...secrecy import plain_secret
 from .combine import combine
 from .model import compile_problem
+from .observer import ObserverDP
 from .programs import DENSE_PAIR_LIMIT, RobotDP
 
 
@@ -29,8 +31,10 @@ class Solver:
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
         self.model = compile_problem(problem)
-        secret = list(problem.secret_index)
-        plain = [j for j in range(problem.n_robots) if j not in secret]
+        # secret robots asked for more than the paper's notion get a program over estimates each
+        strong = [j for j in problem.secret_index if not plain_secret(problem, problem.robots[j])]
+        secret = [j for j in problem.secret_index if j not in strong]
+        plain = [j for j in range(problem.n_robots) if j not in problem.secret_index]
         self.programs: list[RobotDP] = []
         self.where: list[tuple[RobotDP, int]] = [None] * problem.n_robots  # type: ignore[list-item]
         # as many secret robots per program as keep its pair index dense
@@ -41,6 +45,10 @@ class Solver:
             self.programs.append(dp)
             for slot, j in enumerate(group):
                 self.where[j] = (dp, slot)
+        for j in strong:
+            dp = ObserverDP(self.model, j)
+            self.programs.append(dp)
+            self.where[j] = (dp, 0)
         if plain:
             firsts: dict[int, int] = {}
             for j in plain:
@@ -88,6 +96,7 @@ class Solver:
             for j, pt in zip(mine, dp.paths(2 * h, [int(tabs[j][1][entries[j]]) for j in mine])):
                 found[j] = pt
         paths = tuple(tuple(found[j][0]) for j in range(len(entries)))
+        # one twin path, or (from an estimate program) a list of k - 1 of them
         twins = {j: tuple(found[j][1]) for j in range(len(entries)) if found[j][1] is not None}
         return paths, twins
 

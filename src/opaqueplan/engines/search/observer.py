@@ -1,0 +1,309 @@
+"""The program of a secret robot under stronger secrecy: over (cell, the intruder's estimate, atoms).
+
+With ``k > 2``, a ``spread``, ``sensitive`` regions or an intruder who knows
+the task, one twin cell per state is not enough. The state carries instead
+what the intruder knows so far: under ``hide: final`` the set of cells an
+alternative (a trajectory with the robot's observations that avoids the
+restricted cells) can be in; under ``hide: initial`` the set of (start,
+cell) pairs of alternatives. That set is a function of the observations, so
+it moves deterministically: at an odd sub-step it grows by the unobservable
+moves (the intruder sees nothing whatever the robot does), at an even one it
+follows the label the robot shows, or stays when the robot waits. The end
+test reads the estimate off the set: at least ``k - 1`` hidden cells other
+than the robot's, one of them at least ``spread`` away.
+
+Estimates are interned (an id per distinct set) and their moves cached, so
+the program reuses the frontier machinery of :class:`RobotDP` with the
+estimate id in place of the twin cell. The frontier keeps a state of the
+last layer when the robot waits at an odd sub-step, with the estimate not
+yet grown by the unobservable moves; such a state is sound, if weaker:
+every move is monotone in the set and so is the end test, so whatever it
+accepts, the grown state it stands for accepts at the same cost.
+
+Twins are rebuilt after the search, from the robot's path: ``k - 1``
+alternatives with pairwise different hidden cells, the farthest first.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.engines.search.model import compile_problem
+>>> p = paper_problem(secret=("r1",)).replace(secrecy={})
+>>> dp = ObserverDP(compile_problem(p), 0)
+>>> dp.advance(8)
+>>> float(dp.table(0)[0].min())
+2.0
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...secrecy import blocked_cells, scale
+from .model import Model
+from .programs import RobotDP, _expand, _PairIndex
+
+#: Estimate ids stay below this; a state's code is ``cell * CAP + estimate id``.
+CAP = 1 << 24
+
+
+class _Estimates:
+    """Interned estimate sets and their cached moves, for one secret robot."""
+
+    def __init__(self, model: Model, robot: int) -> None:
+        p = model.problem
+        name = p.robots[robot]
+        self.n = n = model.n
+        self.initial = p.hide == "initial"
+        self.level = p.secrecy_of(name)
+        avoid, later = blocked_cells(p, name)
+        self.avoid = avoid
+        self.banned = avoid | later
+        self.start = p.starts[robot]
+        net = p.net
+        self.eps: list[list[int]] = [[] for _ in range(n)]
+        self.lab: list[dict[int, list[int]]] = [{} for _ in range(n)]
+        for t in range(net.n_transitions):
+            a, b, lab = int(net.src[t]), int(net.dst[t]), int(net.label_id[t])
+            if b in self.banned:
+                continue  # an alternative never enters a restricted cell after marking 0
+            if lab < 0:
+                self.eps[a].append(b)
+            else:
+                self.lab[a].setdefault(lab, []).append(b)
+        self.sets: list[frozenset[int]] = []
+        self.ids: dict[frozenset[int], int] = {}
+        self.odd = np.zeros(0, dtype=np.int64)
+        self.even: dict[int, int] = {}
+        self.inv_odd: dict[int, list[int]] = {}
+        self.inv_even: dict[int, list[int]] = {}
+        self.L = max(model.n_labels, 1)
+        coords = p.workspace.coords
+        self.xy = np.asarray(coords, dtype=float) if coords is not None else None
+        self.unit = scale(p.workspace)[0]
+        if self.initial:
+            first = frozenset(c * n + c for c in range(n) if c not in avoid)
+        else:
+            first = frozenset() if self.start in avoid else frozenset({self.start})
+        self.first = self.intern(first)
+
+    def intern(self, s: frozenset[int]) -> int:
+        e = self.ids.get(s)
+        if e is None:
+            e = self.ids[s] = len(self.sets)
+            if e >= CAP:
+                raise MemoryError("search: too many distinct intruder estimates")
+            self.sets.append(s)
+        return e
+
+    def _grow_odd(self, s: frozenset[int]) -> frozenset[int]:
+        n = self.n
+        out = {x for x in s if x % n not in self.banned}
+        for x in s:
+            base, c = divmod(x, n)
+            out.update(base * n + d for d in self.eps[c])
+        return frozenset(out)
+
+    def _follow(self, s: frozenset[int], label: int) -> frozenset[int]:
+        n = self.n
+        out = set()
+        for x in s:
+            base, c = divmod(x, n)
+            out.update(base * n + d for d in self.lab[c].get(label, ()))
+        return frozenset(out)
+
+    def after_odd(self, e: np.ndarray) -> np.ndarray:
+        """The estimate id after an odd sub-step, for each id in ``e``."""
+        if len(self.odd) < len(self.sets):
+            self.odd = np.concatenate([self.odd, np.full(len(self.sets) - len(self.odd), -1, dtype=np.int64)])
+        todo = np.unique(e[self.odd[e] < 0])
+        for x in todo.tolist():
+            nxt = self.intern(self._grow_odd(self.sets[x]))
+            if len(self.odd) < len(self.sets):
+                self.odd = np.concatenate([self.odd, np.full(len(self.sets) - len(self.odd), -1, dtype=np.int64)])
+            self.odd[x] = nxt
+            self.inv_odd.setdefault(nxt, []).append(x)
+        return self.odd[e]
+
+    def after_label(self, e: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """The estimate id after the robot shows ``labels`` at an even sub-step."""
+        keys = e * self.L + labels
+        uniq, inv = np.unique(keys, return_inverse=True)
+        out = np.empty(len(uniq), dtype=np.int64)
+        for i, key in enumerate(uniq.tolist()):
+            nxt = self.even.get(key)
+            if nxt is None:
+                x, lab = divmod(key, self.L)
+                nxt = self.even[key] = self.intern(self._follow(self.sets[x], lab))
+                self.inv_even.setdefault(nxt * self.L + lab, []).append(x)
+            out[i] = nxt
+        return out[inv]
+
+    def hidden(self, e: int, cell: int) -> list[int]:
+        """Hidden cells of the alternatives with estimate ``e`` when the robot is in ``cell``."""
+        s, n = self.sets[e], self.n
+        if self.initial:
+            return [x // n for x in s if x % n == cell]
+        return list(s)
+
+    def accepts(self, e: int, cell: int) -> bool:
+        """The end test: k - 1 other hidden cells, one of them at least ``spread`` away."""
+        true = self.start if self.initial else cell
+        others = [c for c in self.hidden(e, cell) if c != true]
+        if len(others) < self.level.k - 1:
+            return False
+        if self.level.spread is None:
+            return True
+        d = np.hypot(*(self.xy[others] - self.xy[true]).T).max() * self.unit
+        return bool(d >= self.level.spread - 1e-9)
+
+
+class ObserverDP(RobotDP):
+    """:class:`RobotDP` for one secret robot, with the intruder's estimate in place of the twin cell."""
+
+    def __init__(self, model: Model, robot: int) -> None:
+        self.m = model
+        self.robots = [robot]
+        self.paired = True
+        self.initial_mode = model.problem.hide == "initial"
+        self.est = _Estimates(model, robot)
+        self.M = M = model.M
+        self.index = _PairIndex(CAP, True, 1)
+        self.V = np.zeros(0, dtype=model.dtype)
+        self.layer = 0
+        self.log = []
+        self.changed = []
+        self._ok = np.zeros(0, dtype=np.int8)  # per pair: -1 unknown, 0 / 1 the end test
+        start = model.problem.starts[robot]
+        self.start_states = self.index.get_or_add(np.array([start * CAP + self.est.first], dtype=np.int64)) * M
+        self._grow(len(self.index))
+        self.V[self.start_states] = 0
+        self.states_seen = 1
+        self.size = 1 << (model.a + model.b)
+        self.T = np.full(self.size, model.inf)
+        self.T_state = np.full(self.size, -1, dtype=np.int64)
+
+    def _end_ok(self, pairs: np.ndarray) -> np.ndarray:
+        if len(self._ok) < len(self.index):
+            self._ok = np.concatenate([self._ok, np.full(len(self.index) - len(self._ok), -1, dtype=np.int8)])
+        ok = self._ok[pairs]
+        for p in np.unique(pairs[ok < 0]).tolist():
+            self._ok[p] = self.est.accepts(int(self.index.twin[p]), int(self.index.real[p]))
+        return self._ok[pairs] == 1
+
+    def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        model = self.m
+        pairs = states // self.M
+        r, e = self.index.real[pairs], self.index.twin[pairs]
+        kind = "u" if k % 2 == 1 else "o"
+        rptr, rdst, rw, rlab, _ = model.real_moves[kind]
+        cnt = rptr[r + 1] - rptr[r]
+        own, rank = _expand(cnt)
+        edge = rptr[r[own]] + rank
+        if kind == "u":
+            ne = self.est.after_odd(e)
+            # waiting changes the estimate too (its unobservable growth); at sub-step 1 not on a forbidden start
+            wait = np.flatnonzero(~model.forbidden[r]) if k == 1 else np.arange(len(states))
+            srcs = [wait, own]
+            codes = [r[wait] * CAP + ne[wait], rdst[edge] * CAP + ne[own]]
+            costs = [np.zeros(len(wait), dtype=model.dtype), rw[edge]]
+            cells = [r[wait], rdst[edge]]
+        else:  # waiting keeps the estimate: the layer copy does it
+            ne = self.est.after_label(e[own], rlab[edge])
+            srcs, codes, costs, cells = [own], [rdst[edge] * CAP + ne], [rw[edge]], [rdst[edge]]
+        src, code = np.concatenate(srcs), np.concatenate(codes)
+        # an empty estimate never comes back: no alternative is left, the robot cannot be hidden
+        live = code % CAP != self.est.ids.get(frozenset(), -1)
+        return src[live], code[live], np.concatenate(costs)[live], np.concatenate(cells)[live]
+
+    def paths(self, layer: int, states: list[int]) -> list[tuple[list[int], list[list[int]] | None]]:
+        out = []
+        for real, _ in super().paths(layer, states):
+            out.append((real, self.twins(real)))
+        return out
+
+    def _predecessor(self, V: np.ndarray, k: int, slot: int, r: int, t: int, mask: int, v: float) -> int:
+        model, M, est = self.m, self.M, self.est
+        net = model.problem.net
+        vb = int(model.vbits[r])
+        pre_masks = [0] if k == 1 else [(mask & ~vb) | s for s in range(vb + 1) if s & vb == s]
+        if r not in model.into:
+            model.into[r] = [
+                (int(net.src[tt]), float(model.problem.weights[tt]), int(net.label_id[tt]))
+                for tt in np.flatnonzero(net.dst == r)
+            ]
+        odd = k % 2 == 1
+        options: list[tuple[int, float, list[int]]] = []  # (previous cell, move cost, previous estimates)
+        if odd:
+            before = est.inv_odd.get(t, [])
+            options.append((r, 0.0, before + ([t] if k > 1 else [])))
+            options += [(c, w, before) for c, w, lab in model.into[r] if lab < 0 and not model.forbidden[r]]
+        else:
+            options.append((r, 0.0, [t]))
+            options += [
+                (c, w, est.inv_even.get(t * est.L + lab, []))
+                for c, w, lab in model.into[r]
+                if lab >= 0 and not model.forbidden[r]
+            ]
+        for rc, w, prev in options:
+            if k == 1 and rc == r and w == 0.0 and model.forbidden[rc]:
+                continue
+            for pe in prev:
+                p = self.index.find(rc * CAP + pe)
+                if p < 0:
+                    continue
+                for pm in pre_masks:
+                    y = p * M + pm
+                    if V[y] >= model.inf:
+                        continue
+                    waited = rc == r and w == 0.0
+                    if (V[y] == v) if waited else (model.dtype(V[y] + model.dtype(w)) == v):
+                        return y
+        raise AssertionError(f"search: no predecessor at sub-step {k}")  # a bug, never expected
+
+    # -- twins ---------------------------------------------------------------------------
+    def twins(self, real: list[int]) -> list[list[int]]:
+        """``k - 1`` alternatives of the path ``real`` with pairwise different hidden cells."""
+        est, n = self.est, self.m.n
+        net = self.m.problem.net
+        layers = [est.sets[est.first]]
+        for k, (a, b) in enumerate(zip(real, real[1:]), start=1):
+            s = layers[-1]
+            if k % 2 == 1:
+                s = est._grow_odd(s)
+            elif a != b:
+                s = est._follow(s, int(net.label_id[net.move[(a, b)]]))
+            layers.append(s)
+        true = est.start if est.initial else real[-1]
+        others = [c for c in est.hidden(est.intern(layers[-1]), real[-1]) if c != true]
+        if est.xy is not None:
+            others.sort(key=lambda c: (-math.dist(est.xy[c], est.xy[true]), c))  # the farthest first
+        out = []
+        for c in others[: est.level.k - 1]:
+            item = c * n + real[-1] if est.initial else c
+            path = [item]
+            for m in range(len(real) - 1, 0, -1):  # marking m -> m - 1
+                path.append(self._back(layers[m - 1], path[-1], m, real))
+            out.append([x % n for x in reversed(path)])
+        return out
+
+    def _back(self, before: frozenset[int], item: int, m: int, real: list[int]) -> int:
+        """An item of ``before`` from which sub-step m reaches ``item`` showing what the robot showed."""
+        est, n = self.est, self.m.n
+        net = self.m.problem.net
+        base, c = divmod(item, n)
+        a, b = real[m - 1], real[m]
+        if m % 2 == 1 or a == b:
+            if item in before:
+                return item
+            if m % 2 == 0:
+                raise AssertionError("search: an alternative lost at a silent sub-step")  # a bug
+        want = None if m % 2 == 1 else int(net.label_id[net.move[(a, b)]])
+        for p in range(n):
+            if base * n + p not in before:
+                continue
+            moves = est.eps[p] if want is None else est.lab[p].get(want, ())
+            if c in moves:
+                return base * n + p
+        raise AssertionError(f"search: no alternative reaches {c} at sub-step {m}")  # a bug, never expected
