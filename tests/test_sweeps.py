@@ -222,3 +222,51 @@ def test_report_draws_the_axes_the_results_have(tmp_path):
     assert "![success-vs-robots](success-vs-robots.png)" in text
     with pytest.raises(ScenarioError, match="no such file"):
         write_report(tmp_path / "none.csv", tmp_path / "report")
+
+
+def test_cli_sweep_then_report(folder, cli):
+    (folder / "s.yaml").write_text(SECRET_SWEEP)
+    out = folder / "out.csv"
+    r = cli("sweep", folder / "s.yaml", "-o", out, "--workers", "2")
+    assert r.code == 0, r.err
+    assert f"3 records in {out}: 3 optimal" in r.out
+    assert "done" in r.err  # the progress bar, on stderr
+    r = cli("sweep", folder / "s.yaml", "-o", out, "--quiet")
+    assert (r.code, r.out, r.err) == (0, "", "")
+    r = cli("report", out, "-o", folder / "rep")
+    assert r.code == 0 and (folder / "rep" / "price-vs-secret-robots.png").exists()
+    assert "| paper.yaml | 2 | 1 | 1 | 0 | 0 | 8 | 4 | 4 | 100 |" in (folder / "rep" / "report.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("-o", "out.txt"), "--output: 'out.txt' must end in .parquet or .csv"),
+        (("-o", "out.csv", "--workers", "0"), "--workers: must be at least 1, got 0"),
+        (("-o", "out.csv", "--scheduler", "tcp://127.0.0.1:1"), "--scheduler: cannot reach the Dask scheduler"),
+    ],
+)
+def test_cli_sweep_bad_input_is_one_line(folder, cli, monkeypatch, args, message):
+    monkeypatch.chdir(folder)
+    monkeypatch.setattr("opaqueplan.sweeps.run.CONNECT_TIMEOUT", "1s")
+    (folder / "s.yaml").write_text(SECRET_SWEEP)
+    r = cli("sweep", "s.yaml", *args)
+    assert r.code == 2 and r.err.startswith(f"error: {message}") and r.err.count("\n") == 1
+
+
+def test_any_scenario_key_is_an_axis_and_records_match_the_api(folder):
+    """security.k is a plain dotted path: each record says what opaqueplan.solve says of that scenario."""
+    import opaqueplan
+
+    (folder / "s.yaml").write_text(SECRET_SWEEP.replace("[0, 1, 2]", "[1, 2]\n  security.k: [2, 3]"))
+    records = sweep(folder / "s.yaml", folder / "out.csv", workers=2)
+    assert [(r["param.security.secret"], r["param.security.k"]) for r in records] == [(1, 2), (1, 3), (2, 2), (2, 3)]
+    for r in records:
+        secret = ", ".join(["r1", "r2"][: r["param.security.secret"]])
+        text = PAPER_YAML.replace("secret: [r1]", f"secret: [{secret}], k: {r['param.security.k']}")
+        try:
+            plan = opaqueplan.solve(opaqueplan.loads(text), "search")
+        except opaqueplan.OpaqueplanError as exc:
+            assert r["status"] in ("error", "infeasible") and r["error"] == str(exc).splitlines()[0]
+        else:
+            assert (r["status"], r["cost"], r["cost_open"]) == (plan.status, plan.cost, 4.0)

@@ -377,6 +377,62 @@ def animate(
         _fail(exc)
 
 
+@app.command()
+def sweep(
+    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.yaml", help="Sweep file (see docs/sweeps.md).")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="Results (.parquet or .csv); a rerun skips the cases in it.")
+    ],
+    workers: Annotated[
+        int | None, typer.Option("--workers", "-w", help="Cases at a time on this machine (default: the cores).")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Dask scheduler tcp://HOST:PORT (default: $DASK_SCHEDULER_ADDRESS)."),
+    ] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Solve every case of a sweep on local processes or a Dask cluster; one record per case."""
+    from .sweeps.run import sweep as run_sweep
+
+    try:
+        if workers is not None and workers < 1:
+            raise ScenarioError(f"--workers: must be at least 1, got {workers}")
+        if output.exists() and output.resolve() == sweep_file.resolve():
+            raise ScenarioError(f"--output: {str(output)!r} is the sweep file; choose another output")
+        records = run_sweep(sweep_file, output, workers=workers, scheduler=scheduler, quiet=quiet)
+    except OpaqueplanError as exc:
+        _fail(exc)
+    if not quiet:
+        from collections import Counter
+
+        tally = Counter(str(r.get("status")) for r in records)
+        what = ", ".join(f"{n} {s}" for s, n in sorted(tally.items()))
+        _console().print(f"{len(records)} records in {output}: {what}", markup=False)
+
+
+@app.command()
+def report(
+    results: Annotated[Path, typer.Argument(metavar="RESULTS", help="Results of a sweep (.parquet or .csv).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Folder for report.md and the plots.")] = Path(
+        "report"
+    ),
+    quiet: QuietOpt = False,
+) -> None:
+    """A markdown table and plots of a sweep: price of secrecy, success rate, run times."""
+    from .plot import check_format
+    from .sweeps.report import write_report
+
+    try:
+        check_format(output / "report.png", "report")  # needs matplotlib: say so before reading anything
+        files = write_report(results, output)
+    except OpaqueplanError as exc:
+        _fail(exc)
+    if not quiet:
+        for path in files:
+            print(f"written: {path}")
+
+
 def main() -> None:
     """Entry point of the ``opaqueplan`` script."""
     try:
