@@ -13,3 +13,11 @@ for s in random-32-32-10 warehouse depot; do
     opaqueplan solve "examples/$s.yaml" -e search --json "$plans/$s.json" --plot "$out/$s.png" --force
 done
 opaqueplan animate examples/depot.yaml "$plans/depot.json" -o "$out/depot.gif" --force
+# The price of secrecy on the showcase maps (docs/sweeps.md): sweep, report, keep the curve.
+tmp=$(mktemp -d)
+for s in random-32-32-10 warehouse; do
+    opaqueplan sweep "examples/sweeps/$s.yaml" -o "$tmp/$s.parquet" -q
+    opaqueplan report "$tmp/$s.parquet" -o "$tmp/$s" -q
+    cp "$tmp/$s/price-vs-secret-robots.png" "$out/sweep-$s.png"
+done
+rm -r "$tmp"

@@ -163,6 +163,7 @@ def solve_job(job: dict[str, Any]) -> dict[str, Any]:
     try:
         problem = loads(yaml.safe_dump(job["scenario"]), base=Path(job["base"]), source=job["label"])
         out.update(robots=problem.n_robots, secret=len(problem.secret))
+        out["engine"] = api.pick_engine(problem, job["engine"])  # also for a case without a plan
         seed = job.get("seed")
         options = SolveOptions(solver=job["solver"], time_limit=job.get("time_limit"), seed=seed or 0)
         plan = api.solve(problem, job["engine"], options=options)

@@ -40,7 +40,7 @@ def write_report(results: str | Path, out_dir: str | Path) -> list[Path]:
     results, out_dir = Path(results), Path(out_dir)
     if not results.exists():
         raise ScenarioError(f"results: no such file {str(results)!r}")
-    records = read_results(results)
+    records = sort_records(read_results(results))
     if not records:
         raise ScenarioError(f"results: {str(results)!r} holds no records")
     if not out_dir.parent.exists():
@@ -62,6 +62,16 @@ def write_report(results: str | Path, out_dir: str | Path) -> list[Path]:
     md = out_dir / "report.md"
     md.write_text(text, encoding="utf-8")
     return [md, *written]
+
+
+def sort_records(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """By scenario, then by each axis (numbers by value), so tables and legends keep the axes' order."""
+    columns = ["scenario", *_param_columns(records)]
+
+    def key(r: dict[str, Any]) -> tuple:
+        return tuple((0, r[c], "") if _num(r.get(c)) else (1, 0, str(r.get(c))) for c in columns)
+
+    return sorted(records, key=key)
 
 
 def _save(plt, fig, path: Path, written: list[Path]) -> None:
@@ -133,12 +143,21 @@ def _price_plot(plt, records: list[dict[str, Any]], column: str, label: str):
             spread = [statistics.stdev(points[x]) if len(points[x]) > 1 else 0.0 for x in xs]
             mean = [statistics.fmean(points[x]) for x in xs]
             ax.errorbar(xs, mean, yerr=spread, marker="o", capsize=3, label=name)
+    _integer_ticks(ax, records, column)
     ax.set_xlabel(f"number of {label}" if column == "secret" else label)
     ax.set_ylabel("price of secrecy (extra cost; mean, std)")
-    ax.set_title("Price of secrecy")
+    ax.set_title("Price of secrecy (no point where no case had a plan)", fontsize=11)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def _integer_ticks(ax, records: list[dict[str, Any]], column: str) -> None:
+    """Whole-number ticks on an axis of counts (robots, k)."""
+    if all(isinstance(v, int) for v in _numbers(records, column)):
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def _success_plot(plt, records: list[dict[str, Any]]):
@@ -150,6 +169,7 @@ def _success_plot(plt, records: list[dict[str, Any]]):
                 tally[r["robots"]].append(r.get("status") in SOLVED)
         xs = sorted(tally)
         ax.plot(xs, [100 * sum(tally[x]) / len(tally[x]) for x in xs], marker="o", label=name)
+    _integer_ticks(ax, records, "robots")
     limits = sorted({r["time_limit"] for r in records if isinstance(r.get("time_limit"), int | float)})
     ax.set_title("Success rate" + (f" (time limit {', '.join(f'{t:g}' for t in limits)} s)" if limits else ""))
     ax.set_xlabel("number of robots")
