@@ -22,12 +22,17 @@ def test_json_round_trip_keeps_paths_twins_and_cost():
 
 def test_summary_of_a_plan_stopped_by_a_limit_shows_the_gap():
     p = paper_problem()
-    plan = opaqueplan.solve(p, engine="paper-ilp")
+    plan = opaqueplan.solve(p, engine="paper-ilp", price=False)
     stopped = replace(plan, status="feasible", stats=replace(plan.stats, gap=0.25, bound=4.5))
     assert stopped.summary().splitlines()[0] == (
         "status feasible, cost 6 (gap 25.0%, lower bound 4.5), horizon 4, engine paper-ilp"
     )
     assert plan.summary().splitlines()[0] == "status optimal, cost 6, horizon 4, engine paper-ilp"
+    # the price of secrecy: the same task without secret robots costs 4 (the paper's Table)
+    priced = opaqueplan.solve(p, engine="paper-ilp")
+    assert priced.plain_cost == 4 and json.loads(priced.to_json())["cost_without_secrecy"] == 4
+    assert priced.summary().splitlines()[0] == "status optimal, cost 6 (secrecy adds 2), horizon 4, engine paper-ilp"
+    assert replace(stopped, plain_cost=4.0).summary().startswith("status feasible, cost 6 (secrecy adds 0.5 to 2) (gap")
     unbounded = replace(stopped, stats=replace(plan.stats, gap=float("inf"), bound=float("-inf")))
     assert unbounded.summary().startswith("status feasible, cost 6 (no lower bound yet), horizon 4")
     d = json.loads(unbounded.to_json())  # strict JSON: no Infinity

@@ -294,4 +294,5 @@ def test_too_many_atoms_is_a_clear_error():
 def test_cli_horizon_auto_reports_the_horizon_used(cli):
     r = cli("example", "paper", "--horizon", "auto")
     assert r.code == 0
-    assert "engine auto: using search" in r.out and "status optimal, cost 6, horizon 4, engine search" in r.out
+    assert "engine auto: using search" in r.out
+    assert "status optimal, cost 6 (secrecy adds 2), horizon 4, engine search" in r.out

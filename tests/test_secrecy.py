@@ -174,3 +174,22 @@ def test_k3_plans_carry_two_twins_with_different_finals():
     back = Plan.from_dict(json.loads(plan.to_json()), plan_problem := paper("security: {secret: [r1], k: 3}"))
     assert [t.final for t in back.robot("r1").twins] == [t.final for t in r1.twins]
     assert verify(plan_problem, back).ok
+
+
+def test_every_twin_is_drawn_dashed():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from opaqueplan.plot import plot_plan
+
+    p = paper("security: {secret: [r1], k: 3}")
+    plan = opaqueplan.solve(p, engine="search", price=False)
+    fig = plot_plan(p, plan)
+    ax = fig.axes[0]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() not in ("-", "None", "") and len(ln.get_xdata()) > 1]
+    assert len(dashed) >= 2  # one dashed line per twin
+    assert "r1 twins (2)" in [t.get_text() for t in ax.get_legend().get_texts()]
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)

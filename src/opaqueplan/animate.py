@@ -104,12 +104,15 @@ def save_animation(
             "trail": part(ax.plot([], [], color=colour, lw=lw, zorder=4, solid_capstyle="round")[0]),
             "dot": part(ax.plot([], [], marker="o", ms=ms, mfc=colour, mec="white", mew=1.5, zorder=8)[0]),
         }
-        if r.twin is not None:
-            a["twin_path"] = [ws.index[c] for c in r.twin.path]
-            a["twin_lane"] = twin_lane(p, a["twin_path"], lane, gap)
-            a["twin_trail"] = part(ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0])
-            a["twin_dot"] = part(ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2,
-                                         zorder=7)[0])
+        a["twins"] = []
+        for twin in r.twins:  # k - 1 of them, each a hollow disc on a dashed trail
+            tp = [ws.index[c] for c in twin.path]
+            a["twins"].append({
+                "path": tp,
+                "lane": twin_lane(p, tp, lane, gap),
+                "trail": part(ax.plot([], [], color=colour, lw=lw * 0.85, ls=(0, (3.5, 2)), zorder=3.5)[0]),
+                "dot": part(ax.plot([], [], marker="o", ms=ms * 0.85, mfc="white", mec=colour, mew=2, zorder=7)[0]),
+            })
         if r.secret:
             a["estimates"] = estimates_over_time(problem, p)
         a["label"] = part(name_label(ax, 0, 0, r.name if r.firings else f"{r.name} (stays)", colour,
@@ -149,11 +152,11 @@ def save_animation(
             a["dot"].set_data([pos[0]], [pos[1]])
             if "label" in a:
                 a["label"].xy = (pos[0], pos[1])
-            if "twin_path" in a:
-                ttr = _trail(cv, a["twin_path"], tau, a["twin_lane"])
-                a["twin_trail"].set_data(ttr[:, 0], ttr[:, 1])
-                tpos = _position(cv, a["twin_path"], tau)
-                a["twin_dot"].set_data([tpos[0]], [tpos[1]])
+            for tw in a["twins"]:
+                ttr = _trail(cv, tw["path"], tau, tw["lane"])
+                tw["trail"].set_data(ttr[:, 0], ttr[:, 1])
+                tpos = _position(cv, tw["path"], tau)
+                tw["dot"].set_data([tpos[0]], [tpos[1]])
             if "estimates" in a:
                 est = sorted(a["estimates"][min(k, n_sub)])
                 d = 0.46 - 0.05 * (j % 3)

@@ -42,9 +42,14 @@ def solve(
     *,
     horizon: int | None = None,
     options: SolveOptions | None = None,
+    price: bool = True,
     **option_values,
 ) -> Plan:
     """Find a plan of least total cost; it has passed the verifier.
+
+    With secret robots and ``price`` the plan also gives the least cost of
+    the same task without secrecy (``plan.plain_cost``, one more solve by
+    ``search`` when the problem fits it, else a note in ``plan.plain_note``).
 
     With no horizon (``horizon: auto``) the engine finds the least cost over
     all horizons (see :mod:`opaqueplan.engines.search.horizon`).
@@ -60,7 +65,25 @@ def solve(
     require_engine(problem, name)
     eng = get_engine(name)
     check_support(problem, eng)
-    return _run(problem, eng, options)
+    plan = _run(problem, eng, options)
+    return with_price(problem, plan, options) if price and problem.secret else plan
+
+
+def with_price(problem: Problem, plan: Plan, options: SolveOptions) -> Plan:
+    """``plan`` with the least cost of the same task without secrecy, the price of the guarantee."""
+    from dataclasses import replace
+
+    from .engines.search import fits
+
+    open_problem = problem.replace(secret=())
+    if not fits(open_problem):
+        return replace(plan, plain_note="cost without secrecy: not computed (too large for the search engine)")
+    try:
+        # the same horizon as the plan's (a fixed one, or the one horizon: auto chose)
+        best = solve(open_problem.replace(horizon=plan.horizon), "search", options=options, price=False)
+    except (InfeasibleError, LimitError, EngineError) as exc:
+        return replace(plan, plain_note=f"cost without secrecy: not computed ({exc})")
+    return replace(plan, plain_cost=best.cost)
 
 
 def check_support(problem: Problem, eng) -> None:

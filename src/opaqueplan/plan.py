@@ -311,7 +311,9 @@ class Plan:
         """A readable text summary: per robot firings, path, final cell; twins and estimates."""
         head = f"status {self.status}, cost {self.cost:g}"
         if self.plain_cost is not None:
-            head += f" (secrecy adds {self.cost - self.plain_cost:g})"
+            bound = self.stats.bound if self.stats is not None and self.status != "optimal" else None
+            low = f"{max(bound - self.plain_cost, 0.0):g} to " if bound is not None and math.isfinite(bound) else ""
+            head += f" (secrecy adds {low}{self.cost - self.plain_cost:g})"
         stats = self.stats
         if self.status != "optimal" and stats is not None and stats.gap is not None:
             if math.isfinite(stats.gap):
@@ -320,6 +322,8 @@ class Plan:
             else:
                 head += " (no lower bound yet)"
         lines = [f"{head}, horizon {self.horizon}, engine {self.engine}"]
+        if self.plain_note is not None:
+            lines.append(self.plain_note)
         for r in self.robots:
             tag = " (secret)" if r.secret else ""
             lines.append(f"{r.name}{tag}: {r.start} -> {r.final}, firings: {' '.join(r.firings) or '(none)'}")

@@ -155,8 +155,8 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         colour = robot_colour(j)
         path = [ws.index[c] for c in r.path]
         _draw_path(cv, path, colour, lane, False, lw, True)
-        if r.twin is not None:
-            tpath = [ws.index[c] for c in r.twin.path]
+        for twin in r.twins:  # k - 1 of them, each dashed
+            tpath = [ws.index[c] for c in twin.path]
             # Where the twin shares its robot's moves it runs on the far side of the cell centre.
             # On large maps its arrows would fill the gap: the robot's arrows give the direction.
             _draw_path(cv, tpath, colour, twin_lane(path, tpath, lane, gap), True, lw * (0.6 if compact else 0.75),
@@ -224,8 +224,9 @@ def _plan_handles(problem: Problem, plan: Plan | None, markers: bool = True) -> 
                                   label=f"{r.name} stays in {r.start}"))
             continue
         handles.append(Line2D([], [], color=c, lw=2.5, label=f"{r.name} path ({len(r.firings)} moves)"))
-        if r.twin is not None:
-            handles.append(Line2D([], [], color=c, lw=2.2, ls=(0, (3.5, 2)), label=f"{r.name} twin"))
+        if r.twins:
+            label = f"{r.name} twin" if len(r.twins) == 1 else f"{r.name} twins ({len(r.twins)})"
+            handles.append(Line2D([], [], color=c, lw=2.2, ls=(0, (3.5, 2)), label=label))
         if r.intruder_estimate:
             what = "final" if plan.hide == "final" else "start"
             est = r.intruder_estimate

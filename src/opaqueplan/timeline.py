@@ -69,7 +69,7 @@ def last_move(problem: Problem, plan: Plan) -> int:
     ws = problem.workspace
     last = 0
     for r in plan.robots:
-        for p in (r.path, r.twin.path if r.twin is not None else ()):
+        for p in (r.path, *(t.path for t in r.twins)):
             for k in range(1, len(p)):
                 if ws.index[p[k]] != ws.index[p[k - 1]]:
                     last = max(last, k)

@@ -1,0 +1,83 @@
+"""Property tests of stronger secrecy on small random maps, with the search engine.
+
+The least cost never falls when the requirement gets stronger (a larger k,
+a larger spread, more sensitive regions, an intruder who knows the task),
+and a requirement that only restates the paper's notion (a spread below one
+cell on a grid) costs exactly what the paper's notion costs: the program
+over estimates and the pair program agree. Every plan passes the verifier
+inside ``opaqueplan.solve``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import opaqueplan
+from opaqueplan.errors import InfeasibleError
+from opaqueplan.observation import ObservationModel
+from opaqueplan.problem import Problem
+from opaqueplan.workspace import Workspace
+
+SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@st.composite
+def scenarios(draw) -> dict:
+    rows, cols = draw(st.sampled_from([(2, 3), (3, 3), (2, 4), (3, 4)]))
+    ws = Workspace.grid(rows, cols)
+    cells = list(ws.cells)
+    robots = {f"r{i + 1}": draw(st.sampled_from(cells)) for i in range(draw(st.integers(1, 2)))}
+    regions = {f"R{i + 1}": sorted(draw(st.sets(st.sampled_from(cells), min_size=1, max_size=2))) for i in range(3)}
+    task = draw(st.sampled_from(["final(R1)", "visit(R1) & !visit(R2)", "(visit(R1) | final(R3)) & !visit(R2)",
+                                 "true", "!visit(R3)"]))
+    unobs = frozenset(ws.index[c] for c in draw(st.sets(st.sampled_from(cells), max_size=2)))
+    return dict(
+        workspace=ws,
+        robots=robots,
+        regions=regions,
+        task=task,
+        observation=ObservationModel(draw(st.sampled_from(["column", "row"])), unobs),
+        secret=["r1"],
+        hide=draw(st.sampled_from(["final", "initial"])),
+        horizon=draw(st.integers(2, 3)),
+    )
+
+
+def cost(kw: dict, **security) -> float:
+    args = dict(kw)
+    ws = args.pop("workspace")
+    try:
+        return opaqueplan.solve(Problem.create(ws, **args, **security), engine="search", price=False).cost
+    except InfeasibleError:
+        return math.inf
+
+
+@SETTINGS
+@given(scenarios(), st.integers(2, 4))
+def test_a_larger_k_never_costs_less(kw, k):
+    assert cost(kw, k=k) <= cost(kw, k=k + 1)
+
+
+@SETTINGS
+@given(scenarios(), st.sampled_from([1.0, 1.5, 2.0]), st.sampled_from([0.5, 1.0, 1.5]))
+def test_a_larger_spread_never_costs_less(kw, d, more):
+    assert cost(kw) <= cost(kw, spread=d) <= cost(kw, spread=d + more)
+
+
+@SETTINGS
+@given(scenarios())
+def test_sensitive_regions_and_an_informed_intruder_never_cost_less(kw):
+    assert cost(kw) <= cost(kw, sensitive=["R3"]) <= cost(kw, sensitive=["R3", "R1"])
+    assert cost(kw) <= cost(kw, knows_task=True) <= cost(kw, knows_task=True, sensitive=["R3"])
+    assert cost(kw, k=3) <= cost(kw, k=3, knows_task=True)
+
+
+@SETTINGS
+@given(scenarios())
+def test_the_estimate_program_gives_the_papers_results_for_the_papers_notion(kw):
+    # every other cell of a grid is at least 1 away: spread 0.5 restates k = 2, through the other program
+    assert cost(kw, spread=0.5) == cost(kw) == cost(kw, k=2)
