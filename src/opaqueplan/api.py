@@ -10,8 +10,8 @@ Examples
 
 from __future__ import annotations
 
-from .engines import SolveOptions, get_engine
-from .errors import EngineError, InfeasibleError, LimitError, VerificationError
+from .engines import SolveOptions, check_support, get_engine
+from .errors import InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
 from .secrecy import STRONG_ENGINES, is_plain, require_engine
@@ -84,21 +84,6 @@ def with_price(problem: Problem, plan: Plan, options: SolveOptions) -> Plan:
     except (InfeasibleError, LimitError, EngineError) as exc:
         return replace(plan, plain_note=f"cost without secrecy: not computed ({exc})")
     return replace(plan, plain_cost=best.cost)
-
-
-def check_support(problem: Problem, eng) -> None:
-    """Refuse what an engine cannot honour, rather than let it return a plan the verifier rejects.
-
-    An engine lists what it handles beyond the paper's model in ``supports``:
-    ``"collisions"`` (vertex, swap and follow conflicts) and ``"robot_atoms"``.
-    """
-    supports = getattr(eng, "supports", frozenset())
-    if problem.collisions and "collisions" not in supports:
-        raise EngineError(
-            f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore or another engine"
-        )
-    if problem.robot_atoms and "robot_atoms" not in supports:
-        raise EngineError(f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported")
 
 
 def _run(problem: Problem, eng, options: SolveOptions) -> Plan:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import EngineError, InfeasibleError, LimitError, ScenarioError
+from .errors import EngineError, ScenarioError
 from .files import shorten
 from .plan import Plan
 from .problem import Problem
@@ -141,7 +141,7 @@ def check_optimal(problem: Problem, plan: Plan) -> tuple[str | None, str]:
     With a fixed horizon the optimum at that horizon is compared; with
     ``horizon: auto`` the least cost over the horizons the engine scans.
     """
-    from .api import solve
+    from .engines import SolveOptions, engine_for
     from .engines.search import fits
 
     fixed = problem.horizon is not None
@@ -149,14 +149,15 @@ def check_optimal(problem: Problem, plan: Plan) -> tuple[str | None, str]:
     if not fits(probe):
         return None, "status optimal: not checked (too large for the search engine)"
     where = f"at horizon {problem.horizon}" if fixed else "over the horizons scanned"
-    try:
-        best = solve(problem, engine="search")
-    except InfeasibleError:
-        return f"status: the plan says optimal, but the search engine proves there is no plan {where}", ""
-    except LimitError:
-        return None, "status optimal: not checked (the search engine stopped at a limit)"
+    try:  # the engine's own result: a verified plan (opaqueplan.solve) would check the claims again
+        res = engine_for(problem, "search").solve(problem, SolveOptions())
     except EngineError:
         return None, "status optimal: not checked (the search engine does not plan this problem)"
+    if res.paths is None and res.status == "infeasible":
+        return f"status: the plan says optimal, but the search engine proves there is no plan {where}", ""
+    if res.paths is None:
+        return None, "status optimal: not checked (the search engine stopped at a limit)"
+    best = Plan.from_paths(problem, res.horizon, res.paths, res.twins, status=res.status, engine="search")
     if best.cost < plan.cost - 1e-6 * max(1.0, abs(best.cost)):
         return f"status: the plan says optimal at cost {plan.cost:g}, but cost {best.cost:g} is possible {where}", ""
     return None, f"status optimal: checked, the search engine's least cost {where} is {best.cost:g}"

@@ -5,7 +5,9 @@ from __future__ import annotations
 from importlib import import_module
 
 from ..errors import EngineError
-from .base import Engine, EngineResult, SolveOptions
+from ..problem import Problem
+from ..secrecy import require_engine
+from .base import Engine, EngineResult, SolveOptions, check_support
 
 # name -> "module:class", imported on demand so the CLI starts fast.
 ENGINES: dict[str, str] = {
@@ -23,4 +25,12 @@ def get_engine(name: str) -> Engine:
     return getattr(import_module(module), cls)()
 
 
-__all__ = ["ENGINES", "Engine", "EngineResult", "SolveOptions", "get_engine"]
+def engine_for(problem: Problem, name: str) -> Engine:
+    """The engine called ``name``, once it is sure to honour ``problem`` (secrecy options, collisions, atoms)."""
+    require_engine(problem, name)
+    eng = get_engine(name)
+    check_support(problem, eng)
+    return eng
+
+
+__all__ = ["ENGINES", "Engine", "EngineResult", "SolveOptions", "check_support", "engine_for", "get_engine"]

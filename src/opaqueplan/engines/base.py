@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from ..errors import EngineError
 from ..plan import SolveStats
 from ..problem import Problem
 
@@ -46,3 +47,18 @@ class Engine(Protocol):
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         """Solve ``problem`` at ``problem.horizon`` (an int)."""
         ...
+
+
+def check_support(problem: Problem, eng: Engine) -> None:
+    """Refuse what an engine cannot honour, rather than let it return a plan the verifier rejects.
+
+    An engine lists what it handles beyond the paper's model in ``supports``:
+    ``"collisions"`` (vertex, swap and follow conflicts) and ``"robot_atoms"``.
+    """
+    supports = getattr(eng, "supports", frozenset())
+    if problem.collisions and "collisions" not in supports:
+        raise EngineError(
+            f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore or another engine"
+        )
+    if problem.robot_atoms and "robot_atoms" not in supports:
+        raise EngineError(f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported")
