@@ -36,6 +36,7 @@ JsonOpt = Annotated[Path | None, typer.Option("--json", "-o", help="Write the pl
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
 PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Draw the plan here (.png, .svg or .pdf).")]
+ScenarioArg = Annotated[Path, typer.Argument(help="Scenario YAML file.")]
 
 
 @dataclass(frozen=True)
@@ -163,7 +164,7 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
 
 @app.command()
 @solve_options
-def solve(scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")], args: SolveArgs) -> None:
+def solve(scenario: ScenarioArg, args: SolveArgs) -> None:
     """Find paths of least total cost that fulfil the task and hide the secret robots."""
     from .scenario import load
 
@@ -176,7 +177,7 @@ def solve(scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
 
 @app.command()
 def verify(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: ScenarioArg,
     plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON (path or firings per robot).")],
     quiet: QuietOpt = False,
 ) -> None:
@@ -245,7 +246,7 @@ def example(
 
 @app.command()
 def export(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: ScenarioArg,
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the MILP here (.mps or .lp).")] = None,
     engine: Annotated[str, typer.Option("--engine", "-e", help="ILP engine whose model to write.")] = "paper-ilp",
     pnml: Annotated[Path | None, typer.Option("--pnml", help="Write the labeled Petri net as PNML here.")] = None,
@@ -290,7 +291,7 @@ def export(
 
 @app.command()
 def net(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: ScenarioArg,
     transitions: Annotated[bool, typer.Option("--transitions", help="List every transition.")] = False,
 ) -> None:
     """Describe the labeled Petri net: places, transitions, label sets T(e) and T_u."""
@@ -324,7 +325,7 @@ def _load_plan(scenario: Path, plan_file: Path):
 
 @app.command()
 def plot(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: ScenarioArg,
     plan_file: Annotated[Path | None, typer.Argument(metavar="[PLAN.json]", help="Plan JSON; none: the map only.")]
     = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="Picture to write (.png, .svg or .pdf).")]
@@ -354,7 +355,7 @@ def plot(
 
 @app.command()
 def animate(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: ScenarioArg,
     plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="GIF to write.")] = Path("plan.gif"),
     fps: Annotated[int, typer.Option("--fps", min=1, max=50, help="Frames per second.")] = 6,

@@ -449,7 +449,7 @@ def paper_fragment(f: Formula) -> Fragment | None:
         if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit":
             avoid.append(c.arg.region)
             continue
-        disj = _flat_or(c)
+        disj = positive_disjunction(c)
         if disj is None:
             return None
         kinds = {a.kind for a in disj}
@@ -460,13 +460,20 @@ def paper_fragment(f: Formula) -> Fragment | None:
     return Fragment(tuple(visit), tuple(dict.fromkeys(avoid)), tuple(final))
 
 
-def _flat_or(f: Formula) -> list[Atom] | None:
+def positive_disjunction(f: Formula) -> list[Atom] | None:
+    """The atoms of ``f`` if it is a disjunction of (positive) atoms, else None.
+
+    >>> [a.region for a in positive_disjunction(parse("visit(A) | (final(B) | visit(C))"))]
+    ['A', 'B', 'C']
+    >>> positive_disjunction(parse("visit(A) | !visit(B)")) is None
+    True
+    """
     if isinstance(f, Atom):
         return [f]
     if isinstance(f, Or):
         out: list[Atom] = []
         for a in f.args:
-            sub = _flat_or(a)
+            sub = positive_disjunction(a)
             if sub is None:
                 return None
             out += sub

@@ -22,7 +22,7 @@ import numpy as np
 from ...milp import AUX, MILPBuilder
 from ...problem import Problem
 from ...spec import And as AndF
-from ...spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts
+from ...spec import Atom, Const, Formula, Implies, Not, Or, atoms, conjuncts, positive_disjunction
 from .model import Assembly
 
 MAX_TRACKED = 3  # visit states: at most this many covering groups tracked (2**3 states per node)
@@ -47,26 +47,12 @@ def split_clauses(problem: Problem) -> tuple[list[list[Atom]], list[str], list[F
                 no_final.append(c.arg.region)
             # top-level !visit(R): problem.forbidden, removed from the network
             continue
-        disj = _positive_disjunction(c)
+        disj = positive_disjunction(c)
         if disj is not None:
             covers.append(disj)
         else:
             rest.append(c)
     return covers, no_final, rest, false
-
-
-def _positive_disjunction(f: Formula) -> list[Atom] | None:
-    if isinstance(f, Atom):
-        return [f]
-    if isinstance(f, Or):
-        out: list[Atom] = []
-        for a in f.args:
-            sub = _positive_disjunction(a)
-            if sub is None:
-                return None
-            out += sub
-        return out
-    return None
 
 
 def _polarity(f: Formula, sign: int, out: dict[Atom, set[int]]) -> None:
