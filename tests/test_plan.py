@@ -5,7 +5,10 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 
+import pytest
+
 import opaqueplan
+from opaqueplan.errors import ScenarioError
 from opaqueplan.examples import paper_problem
 from opaqueplan.plan import Plan
 
@@ -50,3 +53,9 @@ def test_summary_lists_firings_paths_twin_and_estimate():
     assert "  path: s1 s5 s9 s5 s6" in text
     assert "intruder's estimate of its final cell: {s6, s14}" in text
     assert "r2: s16 -> s11, firings: t48 t40" in text
+
+
+def test_a_plan_file_horizon_over_the_largest_is_refused_before_any_path_is_built():
+    data = {"horizon": 2**42, "robots": {"r1": {"firings": ["t3"]}, "r2": {"firings": []}}}
+    with pytest.raises(ScenarioError, match=r"plan: horizon: 4398046511104 is over the largest horizon, 10000"):
+        Plan.from_dict(data, paper_problem())
