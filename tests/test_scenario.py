@@ -162,3 +162,8 @@ def test_weights_are_read_and_checked(paper_yaml):
     assert p.weights[p.net.transition_index["t3"]] == 2.5 and p.weights.sum() == 47 + 2.5
     with pytest.raises(ScenarioError, match=r"weights: unknown transition 't99'"):
         opaqueplan.loads(paper_yaml + "weights: {t99: 1}\n")
+
+
+def test_an_unknown_key_with_a_line_break_is_named_on_one_line():
+    with pytest.raises(ScenarioError, match=r"^workspace\.'\\n': unknown key$"):
+        opaqueplan.loads('workspace: {"\\n": null}\nrobots: {r1: s1}\ntask: "true"\nhorizon: 1\n')

@@ -144,7 +144,8 @@ def _located(err: Any, data: object) -> tuple[list[str], object]:
             node = node[part]
         elif err["type"] not in ("missing", "extra_forbidden") or part != err["loc"][-1]:
             continue
-        loc.append(str(part))
+        text = str(part)
+        loc.append(text if text.isprintable() and len(text) <= 40 else shorten(text))  # a key stays one short line
     return loc, node
 
 
