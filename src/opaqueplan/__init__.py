@@ -28,9 +28,8 @@ from .problem import Problem
 from .scenario import load, loads
 from .sweeps.run import sweep
 from .verify import VerificationReport, verify
+from .version import __version__ as __version__
 from .workspace import Workspace
-
-__version__ = "0.1.0"
 
 __all__ = [
     "EngineError",

@@ -56,7 +56,7 @@ def _text(parent: ET.Element, tag: str, value: str) -> ET.Element:
 
 def to_pnml(net: LabeledPetriNet, problem: Any = None, net_id: str | None = None) -> str:
     """The net as a PNML document; ``problem`` (optional) adds positions, starts, weights and robots."""
-    from . import __version__
+    from .version import __version__
 
     root = ET.Element("pnml", xmlns=PNML_NS)
     name = net_id or (getattr(problem, "name", None) or "opaqueplan-net")

@@ -178,7 +178,7 @@ def _result(fut: Future) -> dict[str, Any]:
 
 def make_record(case: Case, outcome: dict[str, Any], cost_open: Any) -> dict[str, Any]:
     """One row of the results: parameters, outcome, price of secrecy, version and hash."""
-    from .. import __version__
+    from ..version import __version__
 
     cost = outcome.get("cost")
     price = cost - cost_open if cost is not None and cost_open is not None else None
