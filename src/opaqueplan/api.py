@@ -11,7 +11,7 @@ Examples
 from __future__ import annotations
 
 from .engines import SolveOptions, check_support, get_engine
-from .errors import InfeasibleError, LimitError, VerificationError
+from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
 from .secrecy import STRONG_ENGINES, is_plain, require_engine
