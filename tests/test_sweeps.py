@@ -176,7 +176,7 @@ def test_a_dask_cluster_gives_the_same_records_as_the_pool(folder):
     (folder / "s.yaml").write_text(SECRET_SWEEP.replace("[0, 1, 2]", "[0, 1, 2]\n  horizon: [4, 5]"))
     pool = sweep(folder / "s.yaml", folder / "pool.csv", workers=2)
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"
     ) as cluster:
         dask = sweep(folder / "s.yaml", folder / "dask.csv", scheduler=cluster.scheduler_address)
     assert len(dask) == 6 and comparable(dask) == comparable(pool)
@@ -261,6 +261,7 @@ def test_any_scenario_key_is_an_axis_and_records_match_the_api(folder):
     (folder / "s.yaml").write_text(SECRET_SWEEP.replace("[0, 1, 2]", "[1, 2]\n  security.k: [2, 3]"))
     records = sweep(folder / "s.yaml", folder / "out.csv", workers=2)
     assert [(r["param.security.secret"], r["param.security.k"]) for r in records] == [(1, 2), (1, 3), (2, 2), (2, 3)]
+    assert len({r["open_hash"] for r in records}) == 1  # one solve without secrecy, whatever k is
     for r in records:
         secret = ", ".join(["r1", "r2"][: r["param.security.secret"]])
         text = PAPER_YAML.replace("secret: [r1]", f"secret: [{secret}], k: {r['param.security.k']}")

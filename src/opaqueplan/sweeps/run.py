@@ -126,10 +126,10 @@ class _Campaign:
             progress.start(len(cases) - len(self.todo), len(self.todo))
 
     def run(self, pool: Executor) -> None:
-        by_hash = {c.hash: c for c in self.todo}
+        provided = {c.open_hash for c in self.todo if c.is_open}  # those cases give their own cost
         opens = {}
         for c in self.todo:
-            if c.open_hash not in self.open_cost and c.open_hash not in by_hash:
+            if c.open_hash not in self.open_cost and c.open_hash not in provided:
                 opens.setdefault(c.open_hash, c.open_case())
         futures: dict[Future, tuple[Case, bool]] = {}
         try:
@@ -148,10 +148,10 @@ class _Campaign:
                 self._write(case, outcome, None)
 
     def _finished(self, case: Case, is_case: bool, outcome: dict[str, Any]) -> None:
-        if case.hash == case.open_hash or not is_case:
+        if case.is_open and case.open_hash not in self.open_cost:
             cost = outcome.get("cost") if outcome.get("status") in ("optimal", "feasible") else None
-            self.open_cost[case.hash] = cost
-            for other, out in self.waiting.pop(case.hash, []):
+            self.open_cost[case.open_hash] = cost
+            for other, out in self.waiting.pop(case.open_hash, []):
                 self._write(other, out, cost)
         if not is_case:
             return

@@ -131,12 +131,15 @@ class Case:
         keys = ("label", "scenario", "base", "engine", "solver", "time_limit", "seed", "grace")
         return {k: getattr(self, k) for k in keys}
 
+    @property
+    def is_open(self) -> bool:
+        """No secret robot: the case's own cost is the cost without secrecy."""
+        security = self.scenario.get("security")
+        return not (isinstance(security, dict) and security.get("secret"))
+
     def open_case(self) -> Case:
-        """The same case with ``security.secret`` emptied: the cost without secrecy."""
-        scenario = copy.deepcopy(self.scenario)
-        if isinstance(scenario.get("security"), dict) and scenario["security"].get("secret"):
-            scenario["security"]["secret"] = []
-        return _finish(self, scenario)
+        """The same case with no secret robot: the cost without secrecy."""
+        return _finish(self, _opened(self.scenario))
 
 
 def loads_sweep(text: str, source: str = "sweep file") -> SweepSpec:
@@ -354,9 +357,13 @@ def _finish(case: Case, scenario: dict[str, Any]) -> Case:
     from dataclasses import replace
 
     out = replace(case, scenario=scenario, hash=config_hash(case, scenario))
-    security = scenario.get("security")
-    if isinstance(security, dict) and security.get("secret"):
-        opened = copy.deepcopy(scenario)
-        opened["security"]["secret"] = []
-        return replace(out, open_hash=config_hash(case, opened))
-    return replace(out, open_hash=out.hash)
+    opened = _opened(scenario)
+    return replace(out, open_hash=out.hash if opened is scenario else config_hash(case, opened))
+
+
+def _opened(scenario: dict[str, Any]) -> dict[str, Any]:
+    """The scenario without secrecy: no ``security`` block, since k, spread, sensitive regions and
+    the intruder's knowledge mean nothing without a secret robot (cases differing only there share it)."""
+    if "security" not in scenario:
+        return scenario
+    return {k: v for k, v in scenario.items() if k != "security"}
