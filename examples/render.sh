@@ -20,4 +20,7 @@ for s in random-32-32-10 warehouse; do
     opaqueplan report "$tmp/$s.parquet" -o "$tmp/$s" -q
     cp "$tmp/$s/price-vs-secret-robots.png" "$out/sweep-$s.png"
 done
+opaqueplan sweep examples/sweeps/random-32-32-10-k.yaml -o "$tmp/k.parquet" -q
+opaqueplan report "$tmp/k.parquet" -o "$tmp/k" -q
+cp "$tmp/k/price-vs-security-k.png" "$out/sweep-random-32-32-10-k.png"
 rm -r "$tmp"

@@ -104,14 +104,16 @@ def _numbers(records: list[dict[str, Any]], column: str) -> set[float]:
 
 
 def _lines(records: list[dict[str, Any]], skip: tuple[str, ...]) -> dict[str, list[dict[str, Any]]]:
-    """Records by line of a plot: scenario and engine, and the other axes if that stays readable."""
+    """Records by line of a plot: scenario and engine, and the other axes if that stays readable
+    (else one other axis, the others pooled; else none)."""
     varying = [
         c
         for c in _param_columns(records)
         if c not in skip and c != "param.seed" and len({str(r.get(c)) for r in records}) > 1
     ]
     keys = ["scenario", "engine", *varying]
-    for use in (keys, ["scenario", "engine"], ["scenario"]):
+    tries = [keys, *(["scenario", "engine", c] for c in varying), ["scenario", "engine"], ["scenario"]]
+    for use in tries:
         groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
         for r in records:
             shown = [
