@@ -97,6 +97,7 @@ seeds: [0, 1]
         ("scenarios: [nothing*.yaml]", r"scenarios\[0\]: no file matches 'nothing\*\.yaml'"),
         ("scenarios: [paper.yaml]\naxes: {task.x: [1]}", r"task\.x: task is not a mapping"),
         ("scenarios: []", r"scenarios: List should have at least 1 item"),
+        ("scenarios: [paper.yaml]\naxes: {horizon: [4]}\naxes: {horizon: [5]}", r"duplicate key 'axes'"),
     ],
 )
 def test_errors_name_the_key(folder, text, message):

@@ -404,6 +404,9 @@ def sweep(
         records = run_sweep(sweep_file, output, workers=workers, scheduler=scheduler, quiet=quiet)
     except OpaqueplanError as exc:
         _fail(exc)
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished cases are in {output}; the same command resumes", file=sys.stderr)
+        raise typer.Exit(130) from None
     if not quiet:
         from collections import Counter
 

@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, field_validator
 
 from ..errors import ScenarioError
+from ..yamlfile import load_yaml
 
 RUN_KEYS = ("engine", "solver", "time_limit", "seed")
 """Axis names that are options of the run, not scenario keys."""
@@ -146,12 +146,7 @@ def loads_sweep(text: str, source: str = "sweep file") -> SweepSpec:
     """Parse and validate sweep YAML; errors name the key and value."""
     from ..scenario import _format_validation
 
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ScenarioError(f"{source}: not valid plain YAML{where}") from None
+    data = load_yaml(text, source)  # a key given twice is refused, not silently overridden
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: expected a mapping with scenarios, axes, ...")
     try:
@@ -304,9 +299,10 @@ def _bases(spec: SweepSpec, root: Path):
         assert isinstance(entry, FileEntry)
         for path in _glob(root, entry.file, f"{key}.file" if entry.set else key):
             try:
-                data = yaml.safe_load(path.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError, yaml.YAMLError):
+                text = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError):
                 raise ScenarioError(f"{key}: cannot read {str(path)!r} as a YAML scenario") from None
+            data = load_yaml(text, str(path))
             if not isinstance(data, dict):
                 raise ScenarioError(f"{key}: {str(path)!r} is not a scenario mapping")
             label = str(path) if Path(entry.file).is_absolute() else Path(os.path.relpath(path, root)).as_posix()
