@@ -347,7 +347,9 @@ class Plan:
             if level is not None:
                 lines.append(f"  {level.line()}")
             if r.untimed_estimate is not None and r.untimed_estimate != r.intruder_estimate:
-                lines.append(f"  (from the label word alone, untimed: {{{', '.join(r.untimed_estimate)}}})")
+                lines.append(f"  (from the label word alone, untimed: {shorten_cells(r.untimed_estimate)})")
+        for note in stats.notes if stats is not None else ():
+            lines.append(f"note: {note}")
         return "\n".join(lines)
 
 

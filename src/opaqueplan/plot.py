@@ -65,6 +65,13 @@ def _pyplot():
     return plt
 
 
+def fonts_cached() -> bool:
+    """Whether matplotlib has its font cache; building it delays the first picture by seconds."""
+    import matplotlib
+
+    return any(Path(matplotlib.get_cachedir()).glob("fontlist-v*.json"))
+
+
 def check_format(path: str | Path, option: str = "--plot", formats: Sequence[str] = FORMATS) -> None:
     """Refuse an output name whose extension we cannot write, or any picture without matplotlib.
 

@@ -1,59 +1,116 @@
-"""Progress of long solves: incumbent, bound and gap as they change, on stderr.
+"""Progress of long runs on stderr: each long phase as it starts, then incumbent, bound and gap.
 
-The ILP engines pass ``SolveOptions.progress`` on to the solver backend,
-which calls it with a dict ``{"incumbent", "bound", "gap", "time", "nodes"}``
-(values may be None). :class:`ProgressPrinter` is such a callable that
-prints one line per change with rich, throttled so that a flood of bound
-updates does not flood the terminal.
+Engines tell ``SolveOptions.progress`` when a long phase begins (model
+building, the LP guidance, the search's horizons, the horizon scan, the
+MILP solve) with ``{"phase": "..."}``, and the solver backends report
+``{"incumbent", "bound", "gap", "time", "nodes"}`` (values may be None).
+:class:`ProgressPrinter` is such a callable. Every time it prints is
+measured from the start of the run (when the printer was made), not from
+the solver's start, so a 40 s model build shows as 40 s.
+
+Quick runs stay silent: a phase is printed only once it has lasted
+``after`` seconds (a timer prints it while the phase is still running, so a
+long build is announced during the build), and solver updates only after
+``after`` seconds of the run, at most one per ``min_interval`` unless the
+incumbent changes.
 
 Examples
 --------
 >>> import io
 >>> from rich.console import Console
 >>> out = io.StringIO()
->>> p = ProgressPrinter(Console(file=out, width=100), min_interval=0, after=0)
->>> p({"incumbent": 12.0, "bound": 9.5, "gap": 0.2083, "time": 1.5, "nodes": 3})
+>>> clock = iter([10.0, 11.5, 12.0]).__next__
+>>> p = ProgressPrinter(Console(file=out, width=100), min_interval=0, after=0, clock=clock)
+>>> p({"phase": "building the ILP model"})
+>>> p({"incumbent": 12.0, "bound": 9.5, "gap": 0.2083, "time": 0.5, "nodes": 3})
 >>> print(out.getvalue().strip())
-  1.5 s  incumbent 12  bound 9.5  gap 20.83%  nodes 3
+  1.5 s  building the ILP model
+  2.0 s  incumbent 12  bound 9.5  gap 20.83%  nodes 3
 """
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 
 class ProgressPrinter:
-    """Prints incumbent, bound and gap when the incumbent changes (or every ``min_interval`` s).
+    """Prints phases and incumbent, bound and gap, timed from the start of the run."""
 
-    Nothing is printed during the first ``after`` seconds of a solve.
-    """
-
-    def __init__(self, console: Any = None, min_interval: float = 1.0, after: float = 1.0) -> None:
+    def __init__(
+        self,
+        console: Any = None,
+        min_interval: float = 1.0,
+        after: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         if console is None:
             from rich.console import Console
 
             console = Console(stderr=True, highlight=False)
         self.console = console
         self.min_interval = min_interval
-        self.after = after  # quick solves stay silent: progress matters only on long ones
+        self.after = after  # quick runs stay silent: progress matters only on long ones
+        self.clock = clock
+        self.start = clock()
         self._last_time = -float("inf")
         self._last_incumbent: float | None = None
+        self._phase = 0  # number of the phase running now; a timer prints it only if it still runs
+        self._lock = threading.Lock()
+        self._timer: threading.Timer | None = None
+
+    def elapsed(self) -> float:
+        return self.clock() - self.start
+
+    def _print(self, text: str, at: float) -> None:
+        with self._lock:
+            self.console.print(f"{at:5.1f} s  {text}", markup=False, highlight=False)
+
+    def _phase_event(self, name: str) -> None:
+        self._phase += 1
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        now = self.elapsed()
+        if self.after <= 0:
+            self._print(name, now)
+            return
+        number = self._phase
+
+        def late() -> None:
+            if self._phase == number:
+                self._print(f"{name} ...", self.elapsed())
+
+        self._timer = threading.Timer(self.after, late)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def close(self) -> None:
+        """Stop a pending phase announcement (the run is over)."""
+        self._phase += 1
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
 
     def __call__(self, event: dict) -> None:
-        inc, bnd, gap = event.get("incumbent"), event.get("bound"), event.get("gap")
-        now = time.monotonic()
-        if (event.get("time") or 0.0) < self.after:
+        if "phase" in event:
+            self._phase_event(str(event["phase"]))
             return
+        inc, bnd, gap = event.get("incumbent"), event.get("bound"), event.get("gap")
+        t = self.elapsed()
+        if t < self.after:
+            return
+        now = self.clock() if self.min_interval > 0 else t
         if inc == self._last_incumbent and now - self._last_time < self.min_interval:
             return
         self._last_time, self._last_incumbent = now, inc
-        parts = [f"{event.get('time') or 0.0:5.1f} s"]
-        parts.append(f"incumbent {inc:g}" if inc is not None else "no incumbent yet")
+        parts = [f"incumbent {inc:g}" if inc is not None else "no incumbent yet"]
         if bnd is not None:
             parts.append(f"bound {bnd:g}")
         if gap is not None:
             parts.append(f"gap {100 * gap:.2f}%")
         if event.get("nodes") is not None:
             parts.append(f"nodes {event['nodes']}")
-        self.console.print("  ".join(parts), markup=False, highlight=False)
+        self._print("  ".join(parts), t)

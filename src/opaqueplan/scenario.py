@@ -74,7 +74,7 @@ class WorkspaceSpec(_Strict):
 
 class ObservationSpec(_Strict):
     labels: str | dict[str, Any] = "column"
-    zones: dict[str, list[CellRef]] | None = None
+    zones: dict[str, list[RegionItem]] | None = None
     per_cell: dict[str, str] | None = None
     per_transition: dict[str, str | None] | None = None
     unobservable: list[RegionItem] = []
@@ -256,7 +256,11 @@ def _observation(spec: ObservationSpec, ws: Workspace) -> ObservationModel:
         for lab, cells in extra[kind].items():
             if not isinstance(cells, list):
                 raise ScenarioError(f"{key}.{lab}: expected a list of cells, got {shorten(cells)}")
-            zones[str(lab)] = frozenset(ws.resolve(c, key=f"{key}.{lab}") for c in cells)
+            zones[str(lab)] = frozenset(
+                ws.resolve(c, key=f"{key}.{lab}")
+                for i, item in enumerate(cells)
+                for c in _area_cells(ws, _area(item, f"{key}.{lab}[{i}]"), f"{key}.{lab}[{i}]")
+            )
     elif kind == "per_cell":
         for cell, lab in extra[kind].items():
             per_cell[ws.resolve(cell, key=key)] = str(lab)
@@ -294,6 +298,22 @@ def _robots(
         if isinstance(c, AreaSpec) and (c.rect is not None or c.box is not None):
             raise ScenarioError(f"robots.{r}: a start is one cell: 's5', [x, y] or {{point: [x, y]}} in metres")
     return dict(spec), {}
+
+
+def _area(item: object, key: str) -> object:
+    """A cell reference as written, or a ``{box | rect | point: ...}`` mapping as an :class:`AreaSpec`.
+
+    Zones given as ``labels: {zones: ...}`` reach here unvalidated, so they take the same forms as regions.
+    """
+    if not isinstance(item, dict):
+        return item
+    try:
+        return AreaSpec.model_validate(item)
+    except ValidationError:
+        raise ScenarioError(
+            f"{key}: an area is {{box: [x0, y0, x1, y1]}}, {{rect: [xmin, ymin, xmax, ymax]}} or {{point: [x, y]}}, "
+            f"got {shorten(item)}"
+        ) from None
 
 
 def _area_cells(ws: Workspace, item: object, key: str) -> list[object]:

@@ -24,6 +24,12 @@ class SolveOptions:
     progress: Callable[[dict], None] | None = field(default=None, compare=False)
 
 
+def report_phase(options: SolveOptions, phase: str) -> None:
+    """Tell the progress callback that a long phase begins (it times phases from the run's start)."""
+    if options.progress is not None:
+        options.progress({"phase": phase})
+
+
 @dataclass(frozen=True, eq=False)
 class EngineResult:
     """Per-robot place paths (2h+1 each), twins of secret robots, status and statistics.

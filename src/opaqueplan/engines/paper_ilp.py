@@ -35,7 +35,7 @@ from ..milp import AUX, FIRE, MARK, MILP, MILPBuilder
 from ..plan import SolveStats
 from ..problem import Problem
 from ..solvers import SolverOptions, get_backend
-from .base import EngineResult, SolveOptions
+from .base import EngineResult, SolveOptions, report_phase
 from .search.horizon import scan_horizons
 
 
@@ -220,12 +220,15 @@ class PaperILP:
         if problem.horizon is None:  # horizon: auto
             return scan_horizons(self, problem, options)
         t0 = time.perf_counter()
+        report_phase(options, f"paper-ilp: building ILP (10) for h = {problem.horizon}")
         milp = build(problem)
         build_time = time.perf_counter() - t0
         backend = get_backend(options.solver)
+        report_phase(options, f"paper-ilp: {backend.name} solves {milp.n_cols} variables, {milp.n_rows} rows")
         res = backend.solve(
             milp,
-            SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose),
+            SolverOptions(options.time_limit, options.threads, options.mip_gap, options.seed, options.verbose,
+                          progress=options.progress),
         )
         stats = SolveStats(
             engine=self.name,

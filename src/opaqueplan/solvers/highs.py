@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -146,15 +148,44 @@ class HighsBackend(SolverBackend):
             nodes=int(info.mip_node_count) if mip else None,
         )
 
-    def write(self, milp: MILP, path: str) -> None:
-        """Write the model as MPS or LP (by the file's extension)."""
+    def write(self, milp: MILP, path: str, name: str = "") -> None:
+        """Write the model as MPS or LP (by the file's extension), named ``name`` (MPS's NAME field).
+
+        Row and column names are made plain (letters, digits, ``_ . - [ ]``) and unique, so any
+        MPS reader takes them.
+        """
         h = self.make(milp, SolverOptions())
+        if name:
+            lp = h.getLp()
+            lp.model_name_ = clean_names([name])[0]
+            h.passModel(lp)
         # Names make the file readable; HiGHS would write c0, r0, ... otherwise.
-        for j, name in enumerate(milp.col_names):
-            h.passColName(j, name)
-        for i, name in enumerate(milp.row_names):
-            h.passRowName(i, name)
+        for j, col in enumerate(clean_names(milp.col_names)):
+            h.passColName(j, col)
+        for i, row in enumerate(clean_names(milp.row_names)):
+            h.passRowName(i, row)
         h.writeModel(path)
+
+
+def clean_names(names: Sequence[str]) -> list[str]:
+    """Names fit for MPS and LP files: other characters become ``_``; repeats get ``_2``, ``_3``, ...
+
+    >>> clean_names(["start_('merged',)_15", "task_visit(P1)_or_visit(P3)", "x", "x"])
+    ['start_merged_15', 'task_visit_P1_or_visit_P3', 'x', 'x_2']
+    """
+    out: list[str] = []
+    seen: dict[str, int] = {}
+    for raw in names:
+        name = re.sub(r"[^A-Za-z0-9_.\[\]-]+", "_", raw).strip("_") or "n"
+        name = re.sub(r"_{2,}", "_", name)
+        if name in seen:
+            seen[name] += 1
+            while f"{name}_{seen[name]}" in seen:
+                seen[name] += 1
+            name = f"{name}_{seen[name]}"
+        seen.setdefault(name, 1)
+        out.append(name)
+    return out
 
 
 def relax(milp: MILP, time_limit: float | None = None, params: dict | None = None

@@ -63,7 +63,7 @@ from ...plan import SolveStats
 from ...problem import Problem
 from ...solvers import SolverOptions, get_backend
 from ...solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative_gap
-from ..base import EngineResult, SolveOptions
+from ..base import EngineResult, SolveOptions, report_phase
 from ..search.horizon import scan_horizons
 from .codec import decode, encode
 from .formulate import build, formulate
@@ -112,6 +112,7 @@ class CompactILP:
         def remaining() -> float:  # of the time limit, for the next step (the whole solve keeps to it)
             return max(options.time_limit - (time.perf_counter() - t0), 0.1)
 
+        report_phase(options, f"ilp: building the model for h = {problem.horizon}")
         model = formulate(problem)
         build_time = time.perf_counter() - t0
         notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
@@ -124,6 +125,7 @@ class CompactILP:
             return EngineResult("infeasible", problem.horizon, None, {}, None, stats, (model.infeasible_reason,))
         start, proven = None, False
         if self.warm_start:
+            report_phase(options, "ilp: a warm start from the search engine")
             start, note, proven = _warm_start(problem, model, options)
             notes.append(note)
         lp_time, lp_bound = 0.0, None
@@ -134,6 +136,7 @@ class CompactILP:
             # This LP is the root LP the solver would solve anyway (and when it is slow, so is the solver):
             # it may take most of the time limit. If the solver then stops early, the start is the plan.
             lp_limit = 0.8 * remaining() if options.time_limit is not None else None
+            report_phase(options, "ilp: LP guidance (the LP relaxation and reduced-cost fixing)")
             model, start, lp_bound, note = guide(problem, model, start, lp_limit)
             lp_time = time.perf_counter() - t1
             notes.append(note)
@@ -147,6 +150,7 @@ class CompactILP:
             res = SolverResult(OPTIMAL, "lp bound", start, incumbent, lp_bound, 0.0, 0.0, nodes=0)
         else:
             highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
+            report_phase(options, f"ilp: {backend.name} solves {milp.n_cols} variables, {milp.n_rows} rows")
             res = backend.solve(
                 milp,
                 SolverOptions(None if options.time_limit is None else remaining(), options.threads,

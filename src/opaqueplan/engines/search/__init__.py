@@ -52,7 +52,7 @@ import numpy as np
 
 from ...plan import SolveStats
 from ...problem import Problem
-from ..base import EngineResult, SolveOptions
+from ..base import EngineResult, SolveOptions, report_phase
 from .combine import combine
 from .explain import explain
 from .horizon import search_auto_horizon
@@ -71,9 +71,11 @@ class SearchEngine:
         if problem.horizon is None:
             return search_auto_horizon(problem, options, self.name)
         t0 = time.perf_counter()
+        report_phase(options, "search: compiling the problem")
         solver = Solver(problem)
         build = time.perf_counter() - t0
         h = problem.horizon
+        report_phase(options, f"search: the programs over {2 * h} sub-steps")
         cost, entries, tabs = solver.optimum(h)
         if not np.isfinite(cost):
             solve_time = time.perf_counter() - t0 - build

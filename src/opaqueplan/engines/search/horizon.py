@@ -48,7 +48,7 @@ import numpy as np
 
 from ...plan import Plan, SolveStats
 from ...problem import Problem
-from ..base import Engine, EngineResult, SolveOptions
+from ..base import Engine, EngineResult, SolveOptions, report_phase
 from .combine import combine
 from .explain import explain
 from .model import DEFAULT_MAX_HORIZON
@@ -72,6 +72,7 @@ def relaxed_bound(solver: Solver) -> float:
 def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
     """Solve ``problem`` (horizon None) with the search engine over all horizons; see the module doc."""
     t0 = time.perf_counter()
+    report_phase(options, "search: compiling the problem")
     solver = Solver(problem)
     build = time.perf_counter() - t0
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
@@ -81,6 +82,7 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
     h = 0
     while h < limit:
         h += 1
+        report_phase(options, f"search, horizon auto: h = {h} ({solver.n_states()} states so far)")
         cost, entries, tabs = solver.optimum(h)
         if np.isfinite(cost) and (best is None or cost < best[0] - 1e-9):
             best = (cost, h, entries, tabs)

@@ -1,0 +1,150 @@
+"""What a new user meets first: zones written like regions, short summaries, notes, clean MPS, progress."""
+
+from __future__ import annotations
+
+import io
+import re
+import subprocess
+import sys
+import time
+
+import pytest
+
+from opaqueplan import ScenarioError, solve
+from opaqueplan.engines import SolveOptions
+from opaqueplan.scenario import loads
+
+ZONES = """
+workspace: {grid: {rows: 3, cols: 6}}
+observation:
+  labels: {zones: {west: [{box: [0, 0, 2, 2]}], east: [s4, [4, 0], {box: [5, 0, 5, 2]}, {box: [3, 1, 4, 2]}]}}
+robots: {r1: s1}
+regions: {G: [s18]}
+task: final(G)
+horizon: 8
+"""
+
+
+def test_zones_take_the_cell_forms_of_regions():
+    p = loads(ZONES)
+    ws = p.workspace
+    zones = {k: sorted(ws.cells[c] for c in v) for k, v in p.observation.zones.items()}
+    assert zones["west"] == sorted(f"s{y * 6 + x + 1}" for y in range(3) for x in range(3))
+    assert zones["east"] == sorted(f"s{y * 6 + x + 1}" for y in range(3) for x in range(3, 6))
+    # The same zones under the separate `zones:` key.
+    q = loads(ZONES.replace("labels: {zones: {west:", "labels: zones\n  zones: {west:").replace("]}}\n", "]}\n", 1))
+    assert q.observation.zones == p.observation.zones
+
+
+def test_a_bad_zone_area_names_the_key():
+    bad = ZONES.replace("{box: [0, 0, 2, 2]}", "{square: [0, 0, 2, 2]}")
+    with pytest.raises(ScenarioError, match=r"observation.zones.west\[0\]: an area is \{box: "):
+        loads(bad)
+
+
+def test_metric_zones_on_a_ros_map():
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    p = loads("workspace: {ros_map: TenByTen.yaml, cell_size: 2}\n"
+              "observation: {labels: {zones: {left: [{rect: [0, 0, 4, 10]}]}}}\n"
+              "robots: {r1: {point: [0.5, 0.5]}}\nhorizon: 1\n", base=data)
+    assert len(p.observation.zones["left"]) > 0
+
+
+def _big_estimate_plan():
+    p = loads("""
+workspace: {grid: {rows: 12, cols: 12}}
+observation: {labels: none}
+robots: {r1: s1}
+regions: {G: [s2]}
+task: final(G)
+security: {secret: [r1]}
+horizon: 12
+""")
+    return p, solve(p, engine="search")
+
+
+def test_summary_shortens_long_estimates_and_json_keeps_them():
+    import json
+
+    p, plan = _big_estimate_plan()
+    est = plan.robot("r1").intruder_estimate
+    assert len(est) > 50
+    line = next(ln for ln in plan.summary().splitlines() if "estimate" in ln)
+    assert len(line) < 120 and f"({len(est)} cells)" in line and line.count(",") == 6
+    assert json.loads(plan.to_json())["robots"]["r1"]["intruder_estimate"] == list(est)
+
+
+def test_summary_prints_the_notes():
+    from opaqueplan.examples import paper_problem
+
+    plan = solve(paper_problem().replace(horizon=None), engine="search")
+    notes = [ln for ln in plan.summary().splitlines() if ln.startswith("note: ")]
+    assert notes and "horizon auto" in notes[0]
+
+
+def test_mps_has_a_name_and_clean_unique_row_names(tmp_path):
+    from opaqueplan.engines.ilp import build
+    from opaqueplan.examples import paper_problem
+    from opaqueplan.solvers.highs import HighsBackend
+
+    out = tmp_path / "m.mps"
+    HighsBackend().write(build(paper_problem()), str(out), name="paper r1")
+    lines = out.read_text().splitlines()
+    assert lines[0].split() == ["NAME", "paper_r1"]
+    rows = [ln.split()[1] for ln in lines[lines.index("ROWS") + 1 : lines.index("COLUMNS")]]
+    assert len(rows) > 50 and len(set(rows)) == len(rows)
+    assert all(re.fullmatch(r"[A-Za-z0-9_.\[\]-]+", r) for r in rows), [r for r in rows if "(" in r][:3]
+
+
+def test_python_dash_m_runs_the_command_line():
+    r = subprocess.run([sys.executable, "-m", "opaqueplan", "example", "paper", "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "opaqueplan", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "solve" in r.stdout
+
+
+def _phases(engine: str, problem) -> list[str]:
+    events: list[dict] = []
+    solve(problem, engine=engine, options=SolveOptions(progress=events.append))
+    return [e["phase"] for e in events if "phase" in e]
+
+
+def test_engines_report_their_long_phases():
+    from opaqueplan.examples import paper_problem
+
+    p = paper_problem()
+    ilp = _phases("ilp", p)
+    assert ilp[:2] == ["ilp: building the model for h = 4", "ilp: a warm start from the search engine"]
+    assert ilp[-1] in ("ilp: LP guidance (the LP relaxation and reduced-cost fixing)",
+                       f"ilp: highs solves {ilp[-1].split()[3]} variables, {ilp[-1].split()[5]} rows")
+    assert _phases("paper-ilp", p) == ["paper-ilp: building ILP (10) for h = 4",
+                                       "paper-ilp: highs solves 2052 variables, 1080 rows"]
+    assert _phases("search", p) == ["search: compiling the problem", "search: the programs over 8 sub-steps"]
+    scan = _phases("search", p.replace(horizon=None))
+    assert scan[0] == "search: compiling the problem"
+    assert [s.split(" (")[0] for s in scan[1:]] == [f"search, horizon auto: h = {h}" for h in range(1, len(scan))]
+    # Another engine's horizon scan shows the search engine's scan, then its own build at the chosen horizon.
+    assert _phases("ilp", p.replace(horizon=None))[len(scan)] == "ilp: building the model for h = 4"
+
+
+def test_a_long_phase_is_announced_while_it_runs_timed_from_the_start():
+    from rich.console import Console
+
+    from opaqueplan.progress import ProgressPrinter
+
+    out = io.StringIO()
+    now = [100.0]
+    printer = ProgressPrinter(Console(file=out, width=100), after=0.05, clock=lambda: now[0])
+    printer({"phase": "quick"})
+    printer({"phase": "building the model"})  # "quick" ended before it was worth a line
+    now[0] = 140.0
+    for _ in range(500):  # the timer thread prints while the phase is still under way
+        if out.getvalue():
+            break
+        time.sleep(0.01)
+    printer({"incumbent": 7.0, "bound": 6.0, "gap": 1 / 7, "time": 0.2, "nodes": 1})
+    printer.close()
+    lines = out.getvalue().splitlines()
+    assert lines == [" 40.0 s  building the model ...", " 40.0 s  incumbent 7  bound 6  gap 14.29%  nodes 1"]
