@@ -72,7 +72,7 @@ def test_summary_shortens_long_estimates_and_json_keeps_them():
     est = plan.robot("r1").intruder_estimate
     assert len(est) > 50
     line = next(ln for ln in plan.summary().splitlines() if "estimate" in ln)
-    assert len(line) < 120 and f"({len(est)} cells)" in line and line.count(",") == 6
+    assert len(line) < 120 and f"({len(est)} cells)" in line and line.count(",") == 8
     assert json.loads(plan.to_json())["robots"]["r1"]["intruder_estimate"] == list(est)
 
 
