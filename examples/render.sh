@@ -9,7 +9,7 @@ opaqueplan example paper --show > "$plans/paper.yaml"
 opaqueplan example paper -e paper-ilp --json "$plans/paper.json" --plot "$out/paper-example-1.png" --force -q
 python examples/fig3.py "$out/paper-fig3.png"
 opaqueplan animate "$plans/paper.yaml" "$plans/paper.json" -o "$out/paper-example-1.gif" --force
-for s in random-32-32-10 random-32-32-10-k4 warehouse depot; do
+for s in random-32-32-10 random-32-32-10-k4 warehouse depot building; do
     opaqueplan solve "examples/$s.yaml" -e search --json "$plans/$s.json" --plot "$out/$s.png" --force
 done
 opaqueplan animate examples/depot.yaml "$plans/depot.json" -o "$out/depot.gif" --force

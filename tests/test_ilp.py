@@ -166,7 +166,8 @@ def test_progress_reports_the_incumbent():
         opaqueplan.solve(paper_problem(secret=("r1",)), engine="ilp", progress=events.append)
     finally:
         ilp_mod.CompactILP.warm_start = True
-    assert events and events[-1]["incumbent"] == 6
+    solver_events = [e for e in events if "phase" not in e]
+    assert solver_events and solver_events[-1]["incumbent"] == 6
 
 
 @st.composite

@@ -75,7 +75,7 @@ def test_progress_callback_sees_the_incumbent(solver, monkeypatch):
     plan = opaqueplan.solve(paper_problem(secret=("r1", "r2")), engine="ilp", solver=solver, progress=events.append)
     assert plan.cost == 8
     if solver != "gurobi":  # gurobi reports MIPSOL only when it finds a solution itself
-        assert any(e["incumbent"] == 8 for e in events)
+        assert any(e.get("incumbent") == 8 for e in events if "phase" not in e)
 
 
 @pytest.mark.skipif("gurobi" not in INSTALLED, reason="gurobi is not installed")

@@ -108,7 +108,8 @@ def test_python_dash_m_runs_the_command_line():
 def _phases(engine: str, problem) -> list[str]:
     events: list[dict] = []
     solve(problem, engine=engine, options=SolveOptions(progress=events.append))
-    return [e["phase"] for e in events if "phase" in e]
+    assert events[-1] == {"phase": None}  # the run is over
+    return [e["phase"] for e in events[:-1] if "phase" in e and e["phase"] != "verifying the plan"]
 
 
 def test_engines_report_their_long_phases():
@@ -148,3 +149,12 @@ def test_a_long_phase_is_announced_while_it_runs_timed_from_the_start():
     printer.close()
     lines = out.getvalue().splitlines()
     assert lines == [" 40.0 s  building the model ...", " 40.0 s  incumbent 7  bound 6  gap 14.29%  nodes 1"]
+
+
+def test_the_graph_example_of_the_docs_solves():
+    from pathlib import Path
+
+    from opaqueplan.scenario import load
+
+    plan = solve(load(Path(__file__).parent.parent / "examples" / "building.yaml"))
+    assert plan.cost == 1 and plan.robot("r1").intruder_estimate == ("hall", "office")

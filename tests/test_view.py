@@ -103,7 +103,7 @@ def _state(browser) -> dict:
         for (const g of document.querySelectorAll('#layer-robots g.robot')) {
           const name = g.dataset.robot;
           const est = document.querySelector(`#layer-plan g.estimate[data-robot="${name}"]`);
-          const twin = document.querySelector(`#layer-robots circle.twin[data-robot="${name}"]`);
+          const twin = document.querySelector(`#layer-robots circle.twin[data-robot="${name}"][data-twin="1"]`);
           out.robots[name] = {cell: g.dataset.cell, transform: g.style.transform,
                               count: est ? +est.dataset.count : null, twin: twin ? twin.dataset.cell : null,
                               seen: g.dataset.seen, label: g.querySelector('text').textContent};
@@ -266,3 +266,22 @@ def test_view_refuses_other_suffixes(paper, tmp_path):
     p, plan = paper
     with pytest.raises(ScenarioError, match=r"--output: '.*plan.png' must end in .html"):
         save_view(p, plan, tmp_path / "plan.png")
+
+
+def test_every_twin_under_k_anonymity(browser, tmp_path):
+    from opaqueplan.scenario import loads
+
+    p = loads(
+        "workspace: {grid: {rows: 4, cols: 4}}\nobservation: {labels: column}\nrobots: {r1: s1}\n"
+        "regions: {G: [s6]}\ntask: final(G)\nsecurity: {secret: [r1], k: 3}\nhorizon: 4\n"
+    )
+    plan = solve(p, engine="search")
+    assert len(plan.robot("r1").twins) == 2
+    data = viewer_data(p, plan)
+    assert len(data["robots"][0]["twins"]) == len(data["robots"][0]["twinLines"]) == 2
+    _open(browser, p, plan, tmp_path)
+    _slide_to(browser, 8)
+    cells = browser.execute_script(
+        "return [...document.querySelectorAll('#layer-robots circle.twin')].map((c) => c.dataset.cell)"
+    )
+    assert cells == [t.final for t in plan.robot("r1").twins]

@@ -11,6 +11,7 @@ Examples
 from __future__ import annotations
 
 from .engines import SolveOptions, check_support, get_engine
+from .engines.base import report_phase
 from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
@@ -87,7 +88,16 @@ def with_price(problem: Problem, plan: Plan, options: SolveOptions) -> Plan:
 
 
 def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
-    res = eng.solve(problem, options)
+    try:
+        res = eng.solve(problem, options)
+        if res.paths is not None:
+            report_phase(options, "verifying the plan")
+            plan = Plan.from_paths(
+                problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats
+            )
+            report = verify(problem, plan)
+    finally:
+        report_phase(options, None)  # the run is over: no phase left to announce
     if res.paths is None:
         if res.status == "infeasible":
             from .engines.search.explain import explain_infeasible
@@ -97,10 +107,6 @@ def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
             where = f"within horizon {res.horizon}" if fixed else f"at any horizon up to {res.horizon}"
             raise InfeasibleError(f"no plan {where}" + (f": {'; '.join(reasons)}" if reasons else ""), reasons)
         raise LimitError(f"engine {eng.name} stopped ({res.stats.raw_status or res.status}) without a plan")
-    plan = Plan.from_paths(
-        problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats
-    )
-    report = verify(problem, plan)
     if not report.ok:
         raise VerificationError(f"engine {eng.name} produced a plan the verifier rejects: {report.errors[0]}")
     return plan.with_report(report)

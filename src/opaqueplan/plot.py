@@ -162,12 +162,12 @@ def draw(problem: Problem, plan: Plan | None, ax: Any, *, title: str | None = No
         colour = robot_colour(j)
         path = [ws.index[c] for c in r.path]
         _draw_path(cv, path, colour, lane, False, lw, True)
-        for twin in r.twins:  # k - 1 of them, each dashed
+        for i, twin in enumerate(r.twins):  # k - 1 twins under k-anonymity, each a little further out
             tpath = [ws.index[c] for c in twin.path]
             # Where the twin shares its robot's moves it runs on the far side of the cell centre.
             # On large maps its arrows would fill the gap: the robot's arrows give the direction.
-            _draw_path(cv, tpath, colour, twin_lane(path, tpath, lane, gap), True, lw * (0.6 if compact else 0.75),
-                       not compact)
+            _draw_path(cv, tpath, colour, twin_lane(path, tpath, lane, gap * (1 + 0.4 * i)), True,
+                       lw * (0.6 if compact else 0.75), not compact)
             if plan is not None and plan.hide == "initial":
                 p0 = cv.point(tpath[0])
                 ax.plot(*p0, marker="o", ms=marker * 0.8, mfc="white", mec=colour, mew=2, zorder=7)

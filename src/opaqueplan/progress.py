@@ -2,7 +2,8 @@
 
 Engines tell ``SolveOptions.progress`` when a long phase begins (model
 building, the LP guidance, the search's horizons, the horizon scan, the
-MILP solve) with ``{"phase": "..."}``, and the solver backends report
+MILP solve, verifying) with ``{"phase": "..."}`` (``{"phase": None}`` when
+the run is over), and the solver backends report
 ``{"incumbent", "bound", "gap", "time", "nodes"}`` (values may be None).
 :class:`ProgressPrinter` is such a callable. Every time it prints is
 measured from the start of the run (when the printer was made), not from
@@ -96,7 +97,10 @@ class ProgressPrinter:
 
     def __call__(self, event: dict) -> None:
         if "phase" in event:
-            self._phase_event(str(event["phase"]))
+            if event["phase"] is None:
+                self.close()
+            else:
+                self._phase_event(str(event["phase"]))
             return
         inc, bnd, gap = event.get("incumbent"), event.get("bound"), event.get("gap")
         t = self.elapsed()

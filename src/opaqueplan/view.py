@@ -94,10 +94,11 @@ def _robots(problem: Problem, plan: Plan, points: np.ndarray, spacing: float) ->
             "seen": labels_seen(problem, path),
             "moves": len(r.firings),
         }
-        if r.twin is not None:
-            twin = [ws.index[c] for c in r.twin.path]
-            entry["twin"] = twin
-            entry["twinLine"] = _line(points, twin, twin_lane(path, twin, lane, gap))
+        if r.twins:  # k - 1 twins under k-anonymity; each further one a little further out
+            twins = [[ws.index[c] for c in t.path] for t in r.twins]
+            entry["twins"] = twins
+            entry["twinLines"] = [_line(points, t, twin_lane(path, t, lane, gap * (1 + 0.4 * i)))
+                                  for i, t in enumerate(twins)]
         if r.secret:
             entry["estimates"] = [sorted(e) for e in estimates_over_time(problem, path)]
             entry["estimate"] = list(r.intruder_estimate or ())

@@ -126,9 +126,8 @@
     const pts = (line) => line.map((p) => p.join(",")).join(" ");
     const o = { r: r, j: j };
     o.line = el("polyline", { points: pts(r.line), stroke: r.colour, "stroke-width": 2.6, opacity: 0.85, class: "line" }, g);
-    if (r.twin) {
-      o.twinLine = el("polyline", { points: pts(r.twinLine), stroke: r.colour, "stroke-width": 2, opacity: 0.9, class: "line twin-line", "stroke-dasharray": "5 3" }, g);
-    }
+    o.twinLines = (r.twinLines || []).map((line, i) =>
+      el("polyline", { points: pts(line), stroke: r.colour, "stroke-width": 2, opacity: 0.9, class: "line twin-line", "stroke-dasharray": i ? "2 3" : "5 3", "data-twin": i + 1 }, g));
     if (r.estimates) {
       o.est = el("g", { class: "estimate", "data-robot": r.name }, g);
       o.estPath = el("path", { fill: r.colour, "fill-opacity": 0.16, stroke: r.colour, "stroke-width": 2, "stroke-dasharray": "2 1.5" }, o.est);
@@ -136,9 +135,8 @@
     const start = r.path[0];
     const sq = 0.16 * U;
     o.startMark = el("rect", { x: C.x[start] - sq, y: C.y[start] - sq, width: 2 * sq, height: 2 * sq, fill: r.colour, stroke: "#fff", "stroke-width": 1, class: "start" }, g);
-    if (r.twin) {
-      o.twinDot = el("circle", { fill: "#fff", stroke: r.colour, "stroke-width": 2.5, class: "robot scaled twin", "data-r": 0.26, "data-min": 5, style: "vector-effect: non-scaling-stroke", "data-robot": r.name }, robotLayer);
-    }
+    o.twinDots = (r.twins || []).map((_, i) =>
+      el("circle", { fill: "#fff", stroke: r.colour, "stroke-width": 2.5, class: "robot scaled twin", "data-r": 0.26, "data-min": 5, style: "vector-effect: non-scaling-stroke", "data-robot": r.name, "data-twin": i + 1 }, robotLayer));
     o.dot = el("g", { class: "robot", "data-robot": r.name }, robotLayer);
     el("circle", { r: 0.28 * U, fill: r.colour, stroke: "#fff", "stroke-width": r.moves ? 1.5 : 4, class: "scaled", "data-r": 0.28, "data-min": 7, style: "vector-effect: non-scaling-stroke" }, o.dot);
     if (!r.moves) el("circle", { r: 0.5 * U, fill: "none", stroke: r.colour, "stroke-width": 2, class: "scaled", "data-r": 0.52, "data-min": 10, style: "vector-effect: non-scaling-stroke" }, o.dot);
@@ -171,7 +169,7 @@
       box.addEventListener("change", () => { for (const t of targets) t.classList.toggle("hide", !box.checked); });
     };
     toggle("path", [o.line, o.startMark]);
-    if (r.twin) toggle("twin", [o.twinLine, o.twinDot]);
+    if (r.twins) toggle(r.twins.length > 1 ? "twins" : "twin", [...o.twinLines, ...o.twinDots]);
     if (r.estimates) toggle("estimate", [o.est]);
   }
   const finals = robots.filter((o) => o.r.estimate).map((o) =>
@@ -216,11 +214,11 @@
       o.seenCell.textContent = step === 0 ? "(start)" : seen === null ? "nothing" : seen;
       o.dot.dataset.seen = seen === null ? "" : seen;
       let label = r.name;
-      if (r.twin) {
-        const t = r.twin[step];
-        o.twinDot.setAttribute("cx", C.x[t]); o.twinDot.setAttribute("cy", C.y[t]);
-        o.twinDot.dataset.cell = C.names[t];
-      }
+      (r.twins || []).forEach((twin, i) => {
+        const t = twin[step], dot = o.twinDots[i];
+        dot.setAttribute("cx", C.x[t]); dot.setAttribute("cy", C.y[t]);
+        dot.dataset.cell = C.names[t];
+      });
       if (r.estimates) {
         const est = r.estimates[step];
         drawEstimate(o);
@@ -322,7 +320,9 @@
     else if (C.label[c] !== null) lines.push(`a move into it shows ${esc(C.label[c])}`);
     for (const o of robots) {
       if (o.r.path[step] === c) lines.push(`${esc(o.r.name)} is here`);
-      if (o.r.twin && o.r.twin[step] === c) lines.push(`${esc(o.r.name)}'s twin is here`);
+      (o.r.twins || []).forEach((twin, i) => {
+        if (twin[step] === c) lines.push(`${esc(o.r.name)}'s twin${o.r.twins.length > 1 ? " " + (i + 1) : ""} is here`);
+      });
       if (o.r.estimates && o.r.estimates[step].includes(c)) lines.push(`in the intruder's estimate of ${esc(o.r.name)}`);
     }
     return lines.join("<br>");

@@ -24,8 +24,9 @@ class SolveOptions:
     progress: Callable[[dict], None] | None = field(default=None, compare=False)
 
 
-def report_phase(options: SolveOptions, phase: str) -> None:
-    """Tell the progress callback that a long phase begins (it times phases from the run's start)."""
+def report_phase(options: SolveOptions, phase: str | None) -> None:
+    """Tell the progress callback that a long phase begins (it times phases from the run's start);
+    None: the run is over."""
     if options.progress is not None:
         options.progress({"phase": phase})
 
