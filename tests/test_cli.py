@@ -112,7 +112,7 @@ def test_example_show_prints_yaml_that_loads(cli, write):
 def test_export_lp(cli, write, tmp_path):
     scen = write(PAPER_YAML)
     out = tmp_path / "m.lp"
-    r = cli("export", scen, "--engine", "paper-ilp", "-o", out)
+    r = cli("export", scen, "--engine", "paper-ilp", "--model", out)
     assert r.code == 0, r.err
     text = out.read_text()
     assert text.count("\n") > 100 and "su_r1_1_t3" in text and "2052 variables" in r.out

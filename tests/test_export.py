@@ -28,7 +28,7 @@ def read_back(path):
 @pytest.mark.parametrize("suffix", [".mps", ".lp"])
 def test_export_writes_a_model_with_the_reference_optimum(cli, scenario, tmp_path, engine, suffix):
     out = tmp_path / f"model{suffix}"
-    r = cli("export", scenario, "--engine", engine, "-o", out)
+    r = cli("export", scenario, "--engine", engine, "--model", out)
     assert r.code == 0, r.err
     module = ilp if engine == "ilp" else paper_ilp
     milp = module.build(paper_problem(secret=("r1",)))
@@ -40,7 +40,7 @@ def test_export_writes_a_model_with_the_reference_optimum(cli, scenario, tmp_pat
 
 def test_export_names_columns_after_what_they_mean(cli, scenario, tmp_path):
     out = tmp_path / "model.lp"
-    assert cli("export", scenario, "--engine", "ilp", "-o", out).code == 0
+    assert cli("export", scenario, "--engine", "ilp", "--model", out).code == 0
     text = out.read_text()
     assert "p_r1_1_s1_s1_s1_s1" in text or "x_r1_1_s1_s1" in text
     assert "x_1_s16_s16" in text  # the merged flow of the non-secret robot r2
@@ -48,12 +48,13 @@ def test_export_names_columns_after_what_they_mean(cli, scenario, tmp_path):
 
 def test_export_horizon_option_and_refusals(cli, scenario, tmp_path):
     out = tmp_path / "h3.mps"
-    r = cli("export", scenario, "--engine", "ilp", "-o", out, "--horizon", "3")
+    r = cli("export", scenario, "--engine", "ilp", "--model", out, "--horizon", "3")
     assert r.code == 0
     assert read_back(out).getModelStatus().name == "kInfeasible"  # no plan at h = 3
-    r = cli("export", scenario, "--engine", "search", "-o", tmp_path / "m.mps")
-    assert r.code == 2 and "has no MILP model to export" in r.err
-    r = cli("export", scenario, "--engine", "ilp", "-o", tmp_path / "m.txt")
+    r = cli("export", scenario, "--engine", "search", "--model", tmp_path / "m.mps")
+    assert r.code == 2 and r.err.strip().splitlines() == [
+        "error: Invalid value for '--engine' / '-e': 'search' is not one of 'auto', 'ilp', 'paper-ilp'."]
+    r = cli("export", scenario, "--engine", "ilp", "--model", tmp_path / "m.txt")
     assert r.code == 2 and "must end in .mps or .lp" in r.err
-    r = cli("export", scenario, "--engine", "ilp", "-o", out)
+    r = cli("export", scenario, "--engine", "ilp", "--model", out)
     assert r.code == 2 and "exists" in r.err

@@ -158,3 +158,59 @@ def test_the_graph_example_of_the_docs_solves():
 
     plan = solve(load(Path(__file__).parent.parent / "examples" / "building.yaml"))
     assert plan.cost == 1 and plan.robot("r1").intruder_estimate == ("hall", "office")
+
+
+# -- the command line ---------------------------------------------------------------------------
+
+
+def test_help_version_and_choices(cli):
+    r = cli("-h")
+    assert r.code == 0 and "view" in r.out and "--version" in r.out
+    r = cli("--version")
+    assert r.code == 0 and re.fullmatch(r"opaqueplan \S+\n", r.out)
+    r = cli("solve", "-h")
+    assert "<auto|paper-ilp|ilp|search>" in r.out and "<highs|cpsat|scip|gurobi>" in r.out
+    assert "<bool>" not in r.out and re.search(r"^\s+--force\s+Replace", r.out, re.M)
+    r = cli("solve", "x.yaml", "--solver", "cplex")
+    assert r.code == 2 and r.err.splitlines() == [
+        "error: Invalid value for '--solver': 'cplex' is not one of 'highs', 'cpsat', 'scip', 'gurobi'."]
+
+
+def test_one_meaning_per_flag(cli, tmp_path, paper_yaml):
+    sc = tmp_path / "paper.yaml"
+    sc.write_text(paper_yaml)
+    r = cli("solve", sc, "-o", tmp_path / "plan.png")  # -o is no longer the JSON of solve
+    assert r.code == 2 and r.err.splitlines() == ["error: No such option: -o"]
+    r = cli("solve", sc, "--json", tmp_path / "a.json", "--view", tmp_path / "a.json")
+    assert r.code == 2 and "--view: " in r.err  # the viewer must be .html
+    r = cli("solve", sc, "--plot", tmp_path / "a.png", "--view", tmp_path / "v.html", "--json", tmp_path / "v.json")
+    assert r.code == 0, r.err
+    assert "viewer written to" in r.out and (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
+    r = cli("view", sc, tmp_path / "v.json", "-o", tmp_path / "w.html")
+    assert r.code == 0 and (tmp_path / "w.html").stat().st_size > 10_000
+    r = cli("view", sc, tmp_path / "v.json", "-o", tmp_path / "w.html")
+    assert r.code == 2 and "exists (use --force to replace it)" in r.err
+    r = cli("example", "paper", "-q", "--view", tmp_path / "e.html")
+    assert r.code == 0 and (tmp_path / "e.html").exists()
+
+
+def test_export_defaults_to_the_engine_solve_uses(cli, tmp_path, paper_yaml):
+    sc = tmp_path / "paper.yaml"
+    sc.write_text(paper_yaml)
+    r = cli("export", sc, "--model", tmp_path / "m.mps")
+    # solve would use search here, which writes no model: export writes the compact ILP instead
+    assert r.code == 0 and r.out.splitlines()[0] == "engine auto: writing the ilp model"
+    assert (tmp_path / "m.mps").read_text().splitlines()[0].split() == ["NAME", "paper-example-1"]
+
+
+def test_first_plot_says_it_prepares_fonts(tmp_path, paper_yaml):
+    import os
+
+    sc = tmp_path / "paper.yaml"
+    sc.write_text(paper_yaml)
+    env = {**os.environ, "MPLCONFIGDIR": str(tmp_path / "mpl")}  # no font cache yet
+    run = [sys.executable, "-m", "opaqueplan", "plot", str(sc), "-o"]
+    r = subprocess.run([*run, str(tmp_path / "a.png")], env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and "preparing fonts (first plot only)" in r.stderr
+    r = subprocess.run([*run, str(tmp_path / "b.png")], env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and "preparing fonts" not in r.stderr

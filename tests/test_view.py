@@ -272,16 +272,18 @@ def test_every_twin_under_k_anonymity(browser, tmp_path):
     from opaqueplan.scenario import loads
 
     p = loads(
-        "workspace: {grid: {rows: 4, cols: 4}}\nobservation: {labels: column}\nrobots: {r1: s1}\n"
-        "regions: {G: [s6]}\ntask: final(G)\nsecurity: {secret: [r1], k: 3}\nhorizon: 4\n"
+        "workspace: {grid: {rows: 2, cols: 3}}\nobservation: {labels: none}\nrobots: {r1: s1}\n"
+        "regions: {G: [s2]}\ntask: final(G)\nsecurity: {secret: [r1], k: 3}\nhorizon: 1\n"
     )
-    plan = solve(p, engine="search")
-    assert len(plan.robot("r1").twins) == 2
+    plan = Plan.from_dict({"horizon": 1, "robots": {"r1": {
+        "path": ["s1", "s2", "s2"], "twins": [{"path": ["s1", "s1", "s1"]}, {"path": ["s1", "s4", "s4"]}]}}}, p)
+    p, plan = _verified(p, plan)
+    assert plan.report.ok, plan.report.errors
     data = viewer_data(p, plan)
     assert len(data["robots"][0]["twins"]) == len(data["robots"][0]["twinLines"]) == 2
     _open(browser, p, plan, tmp_path)
-    _slide_to(browser, 8)
+    _slide_to(browser, 2)
     cells = browser.execute_script(
         "return [...document.querySelectorAll('#layer-robots circle.twin')].map((c) => c.dataset.cell)"
     )
-    assert cells == [t.final for t in plan.robot("r1").twins]
+    assert cells == ["s1", "s4"]

@@ -14,29 +14,81 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
+from typer._click import exceptions as click_errors  # typer's own click: its errors are these
+from typer.core import TyperGroup
 
+from .engines import ENGINES
 from .errors import OpaqueplanError, ScenarioError
 from .files import write_text_atomic
+from .solvers import BACKENDS
 
+
+class _OneLineErrors(TyperGroup):
+    """A bad option or argument is one line on stderr (``error: ...``, exit 2), like every other bad input."""
+
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            code = super().main(*args, standalone_mode=False, **kwargs)
+        except click_errors.NoArgsIsHelpError as exc:  # a bare `opaqueplan`: the help, as before
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click_errors.ClickException as exc:
+            print(f"error: {exc.format_message().replace('Value error, ', '')}", file=sys.stderr)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            print("interrupted", file=sys.stderr)
+            sys.exit(130)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+# Plain help, as most command-line tools print it: flags without a type, choices listed.
 app = typer.Typer(
+    cls=_OneLineErrors,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
     help="Security-preserving multi-robot path planning (Shi et al., labeled Petri nets).",
 )
 
-EngineOpt = Annotated[str, typer.Option("--engine", "-e", help="paper-ilp, ilp, search or auto.")]
+Engines = Literal[("auto", *ENGINES)]  # type: ignore[valid-type]
+Solvers = Literal[tuple(BACKENDS)]  # type: ignore[valid-type]
+EngineOpt = Annotated[Engines, typer.Option("--engine", "-e", help="Engine; auto picks search when it fits.")]
 HorizonOpt = Annotated[str | None, typer.Option("--horizon", "-H", help="Horizon h, or 'auto'.")]
-TimeOpt = Annotated[float | None, typer.Option("--time-limit", "-t", help="Seconds for the solver.")]
-SolverOpt = Annotated[str, typer.Option("--solver", help="MILP backend for the ILP engines.")]
-JsonOpt = Annotated[Path | None, typer.Option("--json", "-o", help="Write the plan as JSON here.")]
+TimeOpt = Annotated[float | None, typer.Option("--time-limit", "-t", help="Seconds for the whole run.")]
+SolverOpt = Annotated[Solvers, typer.Option("--solver", help="MILP backend for the ILP engines.")]
+JsonOpt = Annotated[Path | None, typer.Option("--json", help="Write the plan as JSON here.")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
 PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Draw the plan here (.png, .svg or .pdf).")]
-ScenarioArg = Annotated[Path, typer.Argument(help="Scenario YAML file.")]
+ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO.yaml", help="Scenario YAML file.")]
+ViewOpt = Annotated[Path | None, typer.Option("--view", help="Write the interactive viewer here (.html).")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            print(f"opaqueplan {version('opaqueplan')}")
+        except PackageNotFoundError:  # run from a source tree that was never installed
+            print("opaqueplan (not installed)")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    show_version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """Security-preserving multi-robot path planning (Shi et al., labeled Petri nets)."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +101,7 @@ class SolveArgs:
     solver: SolverOpt = "highs"
     json_out: JsonOpt = None
     plot_out: PlotOpt = None
+    view_out: ViewOpt = None
     force: ForceOpt = False
     quiet: QuietOpt = False
 
@@ -121,6 +174,7 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
     from .engines import SolveOptions
 
     engine, quiet, json_out, plot_out, force = args.engine, args.quiet, args.json_out, args.plot_out, args.force
+    view_out = args.view_out
     h = _parse_horizon(args.horizon)
     if h == "auto":
         problem = problem.replace(horizon=None)
@@ -132,6 +186,14 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
 
         check_format(plot_out, "--plot")  # before solving: a long solve must not end in a refusal
         check_output(plot_out, "--plot", force, inputs)
+    if view_out is not None:
+        from .view import check_format as check_html
+
+        check_html(view_out, "--view")
+        check_output(view_out, "--view", force, inputs)
+    outputs = [p.resolve() for p in (json_out, plot_out, view_out) if p is not None]
+    if len(set(outputs)) < len(outputs):
+        raise ScenarioError("--json, --plot and --view: give each output its own file")
     console = _console()
     chosen = api.pick_engine(problem, engine)
     if not quiet and engine == "auto":
@@ -156,10 +218,25 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
     if plot_out is not None:
         from .plot import save_plot
 
+        _fonts_notice(quiet)
         save_plot(problem, plan, plot_out)
         if not quiet:
             console.print(f"picture written to {plot_out}", markup=False)
+    if view_out is not None:
+        from .view import save_view
+
+        save_view(problem, plan, view_out)
+        if not quiet:
+            console.print(f"viewer written to {view_out}", markup=False)
     return plan
+
+
+def _fonts_notice(quiet: bool = False) -> None:
+    """Say why the first picture takes seconds: matplotlib builds its font cache once."""
+    from .plot import fonts_cached
+
+    if not quiet and not fonts_cached():
+        print("preparing fonts (first plot only)", file=sys.stderr, flush=True)
 
 
 @app.command()
@@ -247,8 +324,11 @@ def example(
 @app.command()
 def export(
     scenario: ScenarioArg,
-    output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the MILP here (.mps or .lp).")] = None,
-    engine: Annotated[str, typer.Option("--engine", "-e", help="ILP engine whose model to write.")] = "paper-ilp",
+    output: Annotated[Path | None, typer.Option("--model", help="Write the MILP here (.mps or .lp).")] = None,
+    engine: Annotated[
+        Literal["auto", "ilp", "paper-ilp"],
+        typer.Option("--engine", "-e", help="Whose model: auto is the ILP engine solve would use."),
+    ] = "auto",
     pnml: Annotated[Path | None, typer.Option("--pnml", help="Write the labeled Petri net as PNML here.")] = None,
     horizon: HorizonOpt = None,
     force: ForceOpt = False,
@@ -258,9 +338,9 @@ def export(
 
     try:
         if output is None and pnml is None:
-            raise ScenarioError("export: give --output model.mps|model.lp and/or --pnml net.pnml")
+            raise ScenarioError("export: give --model model.mps|model.lp and/or --pnml net.pnml")
         problem = load(scenario)
-        for opt, path in (("--output", output), ("--pnml", pnml)):
+        for opt, path in (("--model", output), ("--pnml", pnml)):
             check_output(path, opt, force, (scenario,))
         if pnml is not None:
             from .pnml import to_pnml
@@ -269,7 +349,7 @@ def export(
             print(f"net written to {pnml}")
         if output is not None:
             if output.suffix.lower() not in (".mps", ".lp"):
-                raise ScenarioError(f"--output: {str(output)!r} must end in .mps or .lp")
+                raise ScenarioError(f"--model: {str(output)!r} must end in .mps or .lp")
             h = _parse_horizon(horizon)
             if isinstance(h, int):
                 problem = problem.replace(horizon=h)
@@ -277,13 +357,16 @@ def export(
                 raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
             from importlib import import_module
 
-            from .engines import ENGINES
+            from .api import pick_engine
             from .solvers.highs import HighsBackend
 
-            if engine not in ENGINES or not hasattr(import_module(ENGINES[engine].split(":")[0]), "build"):
-                raise ScenarioError(f"--engine: {engine!r} has no MILP model to export")
+            if engine == "auto":
+                chosen = pick_engine(problem, "auto")
+                # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
+                engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
+                print(f"engine auto: writing the {engine} model")
             milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
-            HighsBackend().write(milp, str(output))
+            HighsBackend().write(milp, str(output), name=problem.name)
             print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
     except OpaqueplanError as exc:
         _fail(exc)
@@ -345,6 +428,7 @@ def plot(
             problem, plan = load(scenario), None
         else:
             problem, plan = _load_plan(scenario, plan_file)
+        _fonts_notice()
         save_plot(problem, plan, output, title=title)
         print(f"picture written to {output}")
         if plan is not None and not plan.report.ok:
@@ -369,6 +453,8 @@ def animate(
         check_output(output, "--output", force, (scenario, plan_file))
         problem, plan = _load_plan(scenario, plan_file)
         from .animate import save_animation
+
+        _fonts_notice()
 
         n = save_animation(problem, plan, output, fps=fps)
         print(f"animation written to {output} ({n} frames)")
@@ -435,6 +521,28 @@ def report(
     if not quiet:
         for path in files:
             print(f"written: {path}")
+
+
+@app.command()
+def view(
+    scenario: ScenarioArg,
+    plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="HTML file to write.")] = Path("plan.html"),
+    force: ForceOpt = False,
+) -> None:
+    """An interactive viewer in one offline HTML file: step through the plan, zoom, hover over cells."""
+    from .view import check_format, save_view
+
+    try:
+        check_format(output, "--output")
+        check_output(output, "--output", force, (scenario, plan_file))
+        problem, plan = _load_plan(scenario, plan_file)
+        save_view(problem, plan, output)
+        print(f"viewer written to {output} (open it in a browser)")
+        if not plan.report.ok:
+            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
+    except OpaqueplanError as exc:
+        _fail(exc)
 
 
 def main() -> None:
