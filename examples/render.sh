@@ -24,3 +24,15 @@ opaqueplan sweep examples/sweeps/random-32-32-10-k.yaml -o "$tmp/k.parquet" -q
 opaqueplan report "$tmp/k.parquet" -o "$tmp/k" -q
 cp "$tmp/k/price-vs-security-k.png" "$out/sweep-random-32-32-10-k.png"
 rm -r "$tmp"
+# The browser viewer: pages written with `opaqueplan view`, photographed by headless chromium.
+pages=$(mktemp -d)
+trap 'rm -rf "$pages"' EXIT
+shot() {  # page, sub-step, picture
+    chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
+        --disable-component-update --disable-sync --user-data-dir="$pages/profile" --hide-scrollbars \
+        --window-size=1400,760 --virtual-time-budget=3000 --screenshot="$3" "file://$1#step=$2" 2>/dev/null
+}
+opaqueplan view "$plans/paper.yaml" "$plans/paper.json" -o "$pages/paper.html"
+shot "$pages/paper.html" 6 "$out/viewer-paper.png"
+opaqueplan view examples/warehouse.yaml "$plans/warehouse.json" -o "$pages/warehouse.html"
+shot "$pages/warehouse.html" 60 "$out/viewer-warehouse.png"

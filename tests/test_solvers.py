@@ -103,7 +103,8 @@ def test_cli_names_a_missing_solver(cli, monkeypatch):
     assert r.code == 2
     assert "error: solver: 'highs' is not installed (pip install 'opaqueplan[highs]')" in r.err
     r = cli("example", "paper", "--engine", "ilp", "--solver", "nope", "--quiet")
-    assert r.code == 2 and "unknown solver 'nope' (known: highs, cpsat, scip, gurobi)" in r.err
+    assert r.code == 2 and r.err.splitlines() == [
+        "error: Invalid value for '--solver': 'nope' is not one of 'highs', 'cpsat', 'scip', 'gurobi'."]
 
 
 def test_helpers():

@@ -133,12 +133,12 @@
       o.estPath = el("path", { fill: r.colour, "fill-opacity": 0.16, stroke: r.colour, "stroke-width": 2, "stroke-dasharray": "2 1.5" }, o.est);
     }
     const start = r.path[0];
-    const sq = 0.16 * U;
-    o.startMark = el("rect", { x: C.x[start] - sq, y: C.y[start] - sq, width: 2 * sq, height: 2 * sq, fill: r.colour, stroke: "#fff", "stroke-width": 1, class: "start" }, g);
+    const sq = 0.1 * U;
+    o.startMark = el("rect", { x: C.x[start] - sq, y: C.y[start] - sq, width: 2 * sq, height: 2 * sq, fill: r.colour, stroke: "#fff", "stroke-width": 1, class: "start", style: "vector-effect: non-scaling-stroke" }, g);
     o.twinDots = (r.twins || []).map((_, i) =>
-      el("circle", { fill: "#fff", stroke: r.colour, "stroke-width": 2.5, class: "robot scaled twin", "data-r": 0.26, "data-min": 5, style: "vector-effect: non-scaling-stroke", "data-robot": r.name, "data-twin": i + 1 }, robotLayer));
+      el("circle", { fill: "#fff", stroke: r.colour, "stroke-width": 2.5, class: "robot scaled twin", "data-r": 0.2, "data-min": 5, style: "vector-effect: non-scaling-stroke", "data-robot": r.name, "data-twin": i + 1 }, robotLayer));
     o.dot = el("g", { class: "robot", "data-robot": r.name }, robotLayer);
-    el("circle", { r: 0.28 * U, fill: r.colour, stroke: "#fff", "stroke-width": r.moves ? 1.5 : 4, class: "scaled", "data-r": 0.28, "data-min": 7, style: "vector-effect: non-scaling-stroke" }, o.dot);
+    el("circle", { r: 0.22 * U, fill: r.colour, stroke: "#fff", "stroke-width": r.moves ? 1.5 : 4, class: "scaled", "data-r": 0.22, "data-min": 7, style: "vector-effect: non-scaling-stroke" }, o.dot);
     if (!r.moves) el("circle", { r: 0.5 * U, fill: "none", stroke: r.colour, "stroke-width": 2, class: "scaled", "data-r": 0.52, "data-min": 10, style: "vector-effect: non-scaling-stroke" }, o.dot);
     o.label = el("text", { x: 0.45 * U, y: -0.45 * U, fill: r.colour, "font-weight": "bold", "stroke-width": 0.12 * U, class: "name" }, o.dot);
     return o;
