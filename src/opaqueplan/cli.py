@@ -73,12 +73,9 @@ ViewOpt = Annotated[Path | None, typer.Option("--view", help="Write the interact
 
 def _version(value: bool) -> None:
     if value:
-        from importlib.metadata import PackageNotFoundError, version
+        from .version import __version__
 
-        try:
-            print(f"opaqueplan {version('opaqueplan')}")
-        except PackageNotFoundError:  # run from a source tree that was never installed
-            print("opaqueplan (not installed)")
+        print(f"opaqueplan {__version__}")
         raise typer.Exit()
 
 
