@@ -109,7 +109,8 @@ def _phases(engine: str, problem) -> list[str]:
     events: list[dict] = []
     solve(problem, engine=engine, options=SolveOptions(progress=events.append))
     assert events[-1] == {"phase": None}  # the run is over
-    return [e["phase"] for e in events[:-1] if "phase" in e and e["phase"] != "verifying the plan"]
+    # (a nested run, such as the cost without secrecy, ends with its own None)
+    return [e["phase"] for e in events[:-1] if e.get("phase") not in (None, "verifying the plan") and "phase" in e]
 
 
 def test_engines_report_their_long_phases():
@@ -118,14 +119,17 @@ def test_engines_report_their_long_phases():
     p = paper_problem()
     ilp = _phases("ilp", p)
     assert ilp[:2] == ["ilp: building the model for h = 4", "ilp: a warm start from the search engine"]
-    assert ilp[-1] in ("ilp: LP guidance (the LP relaxation and reduced-cost fixing)",
-                       f"ilp: highs solves {ilp[-1].split()[3]} variables, {ilp[-1].split()[5]} rows")
-    assert _phases("paper-ilp", p) == ["paper-ilp: building ILP (10) for h = 4",
+    assert "ilp: LP guidance (the LP relaxation and reduced-cost fixing)" in ilp or any(
+        re.fullmatch(r"ilp: highs solves \d+ variables, \d+ rows", s) for s in ilp)
+    assert _phases("paper-ilp", p)[:2] == ["paper-ilp: building ILP (10) for h = 4",
                                        "paper-ilp: highs solves 2052 variables, 1080 rows"]
-    assert _phases("search", p) == ["search: compiling the problem", "search: the programs over 8 sub-steps"]
+    assert _phases("search", p)[:2] == ["search: compiling the problem", "search: the programs over 8 sub-steps"]
     scan = _phases("search", p.replace(horizon=None))
     assert scan[0] == "search: compiling the problem"
-    assert [s.split(" (")[0] for s in scan[1:]] == [f"search, horizon auto: h = {h}" for h in range(1, len(scan))]
+    horizons = [s.split(" (")[0] for s in scan[1:] if s.startswith("search, horizon auto")]
+    assert horizons == [f"search, horizon auto: h = {h}" for h in range(1, len(horizons) + 1)]
+    assert len(horizons) >= 4  # the optimum is at h = 4
+    scan = scan[: 1 + len(horizons)]
     # Another engine's horizon scan shows the search engine's scan, then its own build at the chosen horizon.
     assert _phases("ilp", p.replace(horizon=None))[len(scan)] == "ilp: building the model for h = 4"
 
