@@ -31,6 +31,7 @@ The parts, in the order the engine uses them (each imports only those after it):
 * :mod:`.explain`: why there is no plan, in the user's terms;
 * :mod:`.solver`: the team's programs, advanced to any horizon;
 * :mod:`.combine`: one table entry per robot whose union satisfies the task;
+* :mod:`.observer`: a secret robot's program under stronger secrecy (the intruder's estimate in the state);
 * :mod:`.programs`: the per-robot dynamic programs;
 * :mod:`.model`: the problem compiled to arrays, once for every horizon;
 * :mod:`.size`: whether the engine suits a problem (for ``engine: auto``).
