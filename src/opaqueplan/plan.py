@@ -51,12 +51,10 @@ class SolveStats:
     notes: tuple[str, ...] = ()
 
 
-@dataclass(frozen=True)
-class TwinPlan:
-    """The trajectory that looks the same to the intruder but ends (or starts) elsewhere."""
+class _Ends:
+    """``start`` and ``final`` of a trajectory's ``path`` (cell names, one per marking)."""
 
     path: tuple[str, ...]
-    firings: tuple[str, ...]
 
     @property
     def start(self) -> str:
@@ -68,7 +66,15 @@ class TwinPlan:
 
 
 @dataclass(frozen=True)
-class RobotPlan:
+class TwinPlan(_Ends):
+    """The trajectory that looks the same to the intruder but ends (or starts) elsewhere."""
+
+    path: tuple[str, ...]
+    firings: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class RobotPlan(_Ends):
     """One robot's trajectory; for a secret robot also its twin and the intruder's estimate."""
 
     name: str
@@ -85,14 +91,6 @@ class RobotPlan:
     def twin(self) -> TwinPlan | None:
         """The first twin (the only one under the paper's notion, k = 2)."""
         return self.twins[0] if self.twins else None
-
-    @property
-    def start(self) -> str:
-        return self.path[0]
-
-    @property
-    def final(self) -> str:
-        return self.path[-1]
 
 
 def path_points(
