@@ -418,6 +418,23 @@ def test_the_verifier_and_the_oracle_agree_on_conflicts():
     assert differ >= 10  # the generator makes collisions matter
 
 
+def supports(engine: str, feature: str) -> bool:
+    from opaqueplan.engines import get_engine
+
+    return feature in getattr(get_engine(engine), "supports", ())
+
+
+@pytest.mark.parametrize("engine", sorted(e for e in ENGINES if supports(e, "collisions")))
+def test_engines_match_the_oracle_on_dense_robots(engine):
+    for seed in MAPF_SEEDS:
+        problem = random_mapf_problem(seed)
+        if not supports(engine, "robot_atoms") and problem.robot_atoms:
+            continue
+        expected = oracle(problem)
+        got = engine_cost(problem, engine)
+        assert got == expected, f"seed {seed}: {engine} gives {got}, the oracle {expected} ({problem.task})"
+
+
 def test_the_mapf_generator_covers_both_outcomes():
     results = [oracle(random_mapf_problem(s)) for s in MAPF_SEEDS]
     assert sum(r is None for r in results) >= 10 and sum(r is not None for r in results) >= 40

@@ -227,7 +227,7 @@ class Problem:
         names = [
             c.arg.region
             for c in conjuncts(self.task)
-            if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit"
+            if isinstance(c, Not) and isinstance(c.arg, Atom) and c.arg.kind == "visit" and c.arg.robot is None
         ]
         return frozenset().union(*(self.regions[n] for n in names))
 

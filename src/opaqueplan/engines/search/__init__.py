@@ -67,8 +67,15 @@ class SearchEngine:
     """Exact dynamic programming over reachable (cell, twin cell, visit atoms) states."""
 
     name = "search"
+    supports = frozenset({"collisions", "robot_atoms"})
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
+        if problem.collisions or problem.robot_atoms:
+            from .cbs import cbs_auto_horizon, solve_cbs
+
+            if problem.horizon is None:
+                return cbs_auto_horizon(problem, options, self.name)
+            return solve_cbs(problem, options, self.name)
         if problem.horizon is None:
             return search_auto_horizon(problem, options, self.name)
         t0 = time.perf_counter()

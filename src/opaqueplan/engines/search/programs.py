@@ -309,18 +309,13 @@ class RobotDP:
         """Advance one sub-step; returns how many states got cheaper."""
         k = self.layer + 1
         M = self.M
-        if k == 1:
-            frontier = self.start_states
-        elif k == 2:
-            frontier = self.changed[0]
-        else:
-            frontier = self._unique(np.concatenate([self.changed[-1], self.changed[-2]]))
+        frontier = self._frontier(k)
         ct = np.zeros(0, dtype=np.int64)
         co = np.zeros(0, dtype=self.m.dtype)
         if len(frontier):
             fmask = frontier % M
             vals0 = self.V[frontier]
-            src, codes, cost, cells = self._edges(frontier, k)
+            src, codes, cost, cells = self._allowed(k, frontier, *self._edges(frontier, k))
             tp = self.index.get_or_add(codes)
             self._grow(len(self.index))
             V = self.V
@@ -344,13 +339,37 @@ class RobotDP:
                              np.concatenate([np.full(int(keep.sum()), self.m.inf, dtype=self.m.dtype),
                                              np.zeros(len(self.start_states), dtype=self.m.dtype)])))
         else:
-            self.log.append((ct, co))
+            self.log.append(self._banned(k, ct, co))
         self.changed.append(ct)
         self.layer = k
         if len(ct):
             self._record(ct)
         self.states_seen += len(ct)
         return len(ct)
+
+    # -- hooks for programs under constraints (see constrained.py) -------------------------
+    def _frontier(self, k: int) -> np.ndarray:
+        """The states sub-step k relaxes: those whose cost fell in the last two sub-steps."""
+        if k == 1:
+            return self.start_states
+        if k == 2:
+            return self.changed[0]
+        return self._unique(np.concatenate([self.changed[-1], self.changed[-2]]))
+
+    def _allowed(self, k, frontier, src, codes, cost, cells):
+        """The moves of sub-step k that may be taken (all of them, without constraints)."""
+        return src, codes, cost, cells
+
+    def _banned(self, k: int, ct: np.ndarray, co: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Undo-log entry of sub-step k after removing the states banned at marking k (none here)."""
+        return ct, co
+
+    def _banned_move(self, k: int, a: int, b: int) -> bool:
+        """Whether the real move a -> b is banned in sub-step k (never, without constraints)."""
+        return False
+
+    #: costs never rise from one layer to the next, so the running tables hold the current layer
+    monotone = True
 
     def advance(self, layers: int) -> None:
         while self.layer < layers:
@@ -376,7 +395,8 @@ class RobotDP:
         Only end states that meet the secrecy condition count.
         """
         size = self.size
-        if layer is None or layer == self.layer:
+        layer = self.layer if layer is None else layer
+        if layer == self.layer and self.monotone:
             part = slice(slot * size, (slot + 1) * size)
             return self.T[part].copy(), self.T_state[part].copy()
         V = self.costs_at(layer)
@@ -443,6 +463,8 @@ class RobotDP:
         for rc, w, rl in rpre:
             if k == 1 and rl == -2 and model.forbidden[rc]:
                 continue  # no waiting on a forbidden start
+            if rl != -2 and self._banned_move(k, rc, r):
+                continue
             for tc, _, tl in tpre:
                 if self.paired and kind == "o" and rl != tl:
                     continue

@@ -1,0 +1,88 @@
+"""The search engine under collisions: conflict-based search, its limits, goals and the paper's costs."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import opaqueplan
+from opaqueplan.engines.search import cbs
+from opaqueplan.errors import InfeasibleError, LimitError
+from opaqueplan.examples import paper_problem
+from opaqueplan.problem import AVOID
+from opaqueplan.scenario import loads
+
+from .conftest import DATA
+
+SWAP = """
+workspace: {{grid: {{rows: {rows}, cols: 3}}}}
+observation: {{labels: none}}
+robots: {{r1: s1, r2: s3}}
+regions: {{A: [s3], B: [s1]}}
+task: final(A, r1) & final(B, r2)
+collisions: {mode}
+horizon: {h}
+"""
+
+
+def swap(mode: str, h: int, rows: int = 1):
+    return loads(SWAP.format(mode=mode, h=h, rows=rows))
+
+
+def test_robots_on_a_line_cannot_pass_each_other():
+    assert opaqueplan.solve(swap("ignore", 2), engine="search").cost == 4
+    with pytest.raises(InfeasibleError, match="every plan within horizon 4 has two robots in conflict"):
+        opaqueplan.solve(swap("avoid", 4), engine="search")
+
+
+def test_on_two_rows_one_robot_steps_aside():
+    plan = opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")
+    assert plan.cost == 6 and plan.report.ok and plan.report.conflict is None
+    assert plan.stats.nodes >= 1
+
+
+def test_the_papers_costs_hold_under_avoid():
+    for secret, cost in (((), 4), (("r1",), 6), (("r2",), 6), (("r1", "r2"), 8)):
+        p = paper_problem(secret=secret).replace(collisions=AVOID)
+        assert opaqueplan.solve(p, engine="search").cost == cost
+
+
+def test_a_node_limit_without_a_plan_is_a_limit(monkeypatch):
+    monkeypatch.setattr(cbs, "NODE_LIMIT", 0)
+    with pytest.raises(LimitError, match="stopped"):
+        opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")
+
+
+def test_horizon_auto_under_collisions():
+    plan = opaqueplan.solve(swap("avoid", 4, rows=2).replace(horizon=None), engine="search")
+    assert plan.cost == 6 and any("horizon auto" in n for n in plan.stats.notes)
+
+
+def test_goals_from_a_scen_file_solve_as_a_mapf_instance(cli, write):
+    path = write(
+        f"""
+workspace: {{map: {DATA / "3x2.map"}}}
+robots: {{from_scen: {DATA / "3x2.scen"}, count: 2, goals: true}}
+observation: {{labels: cell}}
+task: goals
+collisions: avoid
+horizon: 2
+"""
+    )
+    r = cli("solve", path, "--engine", "search", "--json", path.with_suffix(".json"))
+    assert r.code == 0, r.err
+    # r1 goes [1, 0] -> [2, 1] and r2 [2, 1] -> [0, 1], two moves each, r2 out of the way first
+    assert "status optimal, cost 4" in r.out
+    plan = json.loads(path.with_suffix(".json").read_text())
+    assert plan["robots"]["r1"]["xy"][-1] == [2, 1] and plan["robots"]["r2"]["xy"][-1] == [0, 1]
+    assert plan["verification"]["conflict"] is None
+    r = cli("solve", write(path.read_text().replace("horizon: 2", "horizon: 1"), "short.yaml"), "-e", "search")
+    assert r.code == 1 and "r1 cannot end where the task asks within horizon 1" in r.err
+
+
+def test_engines_without_collision_support_refuse(monkeypatch):
+    from opaqueplan.errors import EngineError
+
+    with pytest.raises(EngineError, match="cannot avoid collisions"):
+        opaqueplan.solve(swap("avoid", 4, rows=2), engine="paper-ilp")

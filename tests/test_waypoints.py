@@ -1,0 +1,81 @@
+"""Timed waypoints: CSV rows and nav2 poses, in metres on ROS maps."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+import opaqueplan
+from opaqueplan.errors import ScenarioError
+from opaqueplan.examples import paper_problem
+from opaqueplan.plan import Plan
+from opaqueplan.scenario import load
+from opaqueplan.waypoints import to_csv, to_yaml, waypoints, write_waypoints
+
+DEPOT = Path(__file__).parents[1] / "examples" / "depot.yaml"
+
+
+@pytest.fixture(scope="module")
+def depot():
+    problem = load(DEPOT)
+    return problem, opaqueplan.solve(problem, engine="search")
+
+
+def test_waypoints_are_the_moves_in_metres_with_arrival_times(depot):
+    problem, plan = depot
+    geometry = problem.workspace.metadata["geometry"]
+    for r in plan.robots:
+        wps = waypoints(problem, plan, 2.0)[r.name]
+        moves = [k for k in range(1, len(r.path)) if r.path[k] != r.path[k - 1]]
+        assert [w.time for w in wps] == [0.0] + [2.0 * k for k in moves]
+        assert [w.cell for w in wps] == [r.path[0]] + [r.path[k] for k in moves]
+        for w in wps:
+            assert (w.x, w.y) == pytest.approx(
+                geometry.cell_center(*problem.workspace.coords[problem.workspace.index[w.cell]])
+            )
+        for a, b in zip(wps, wps[1:]):  # each waypoint faces the next
+            assert math.atan2(b.y - a.y, b.x - a.x) == pytest.approx(a.yaw)
+
+
+def test_yaml_is_a_list_of_stamped_poses_per_robot(depot):
+    problem, plan = depot
+    doc = yaml.safe_load(to_yaml(problem, plan, 0.5))
+    assert doc["frame_id"] == "map" and doc["step_seconds"] == 0.5
+    wps = waypoints(problem, plan, 0.5)
+    for name, entry in doc["robots"].items():
+        poses = entry["poses"]
+        assert len(poses) == len(wps[name])
+        for pose, w in zip(poses, wps[name]):
+            assert pose["header"]["frame_id"] == "map"
+            assert pose["header"]["stamp"]["sec"] + pose["header"]["stamp"]["nanosec"] / 1e9 == pytest.approx(w.time)
+            q = pose["pose"]["orientation"]
+            assert 2 * math.atan2(q["z"], q["w"]) == pytest.approx(w.yaw)
+            assert pose["pose"]["position"]["x"] == pytest.approx(w.x)
+
+
+def test_csv_rows_on_a_grid_are_in_cells():
+    p = paper_problem(secret=())
+    plan = Plan.from_dict({"horizon": 4, "robots": {"r1": {"firings": ["t3", "t15"]}, "r2": {"firings": []}}}, p)
+    rows = list(csv.DictReader(io.StringIO(to_csv(p, plan, 1.5))))
+    assert [(r["robot"], r["time_s"], r["x"], r["y"], r["cell"], r["frame"]) for r in rows] == [
+        ("r1", "0", "0", "0", "s1", "grid"),
+        ("r1", "3", "0", "1", "s5", "grid"),
+        ("r1", "6", "1", "1", "s6", "grid"),
+        ("r2", "0", "3", "3", "s16", "grid"),
+    ]
+    assert float(rows[0]["yaw"]) == pytest.approx(-math.pi / 2)  # s1 -> s5 is one row down
+
+
+def test_bad_step_and_file_name_are_refused(tmp_path, depot):
+    problem, plan = depot
+    with pytest.raises(ScenarioError, match=r"--step-seconds: must be a positive number of seconds, got 0"):
+        waypoints(problem, plan, 0)
+    with pytest.raises(ScenarioError, match=r"--waypoints: .* must end in .csv or .yaml"):
+        write_waypoints(tmp_path / "w.txt", problem, plan, 1.0)
+    write_waypoints(tmp_path / "w.csv", problem, plan, 1.0)
+    assert (tmp_path / "w.csv").read_text().startswith("robot,index,time_s,x,y,yaw,cell,frame\n")
