@@ -81,8 +81,17 @@ horizon: 2
     assert r.code == 1 and "r1 cannot end where the task asks within horizon 1" in r.err
 
 
-def test_engines_without_collision_support_refuse(monkeypatch):
+def test_engines_without_robot_specific_atoms_refuse():
     from opaqueplan.errors import EngineError
 
-    with pytest.raises(EngineError, match="cannot avoid collisions"):
+    with pytest.raises(EngineError, match=r"engine paper-ilp: robot-specific atoms such as final\(A, r1\)"):
         opaqueplan.solve(swap("avoid", 4, rows=2), engine="paper-ilp")
+
+
+def test_the_ilps_refuse_swaps_without_vertex_conflicts():
+    from opaqueplan.errors import EngineError
+
+    p = paper_problem(secret=()).replace(collisions=frozenset({"swap"}))
+    for engine in ("ilp", "paper-ilp"):
+        with pytest.raises(EngineError, match="without vertex conflicts need engine search"):
+            opaqueplan.solve(p, engine=engine)

@@ -15,6 +15,7 @@ class FakeEngine:
     """Returns a fixed result, to drive the paths an honest engine rarely takes."""
 
     name = "fake"
+    supports = frozenset({"collisions"})
 
     def __init__(self, result_for):
         self.result_for = result_for

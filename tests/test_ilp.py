@@ -84,7 +84,7 @@ def test_forbidden_cells_are_not_in_the_real_network_but_twins_may_enter():
 def test_merged_robots_are_split_into_paths_from_their_own_starts():
     ws = Workspace.grid(3, 4)
     problem = Problem.create(ws, robots={"a": "s1", "b": "s1", "c": "s12"}, regions={"G": ["s6"], "H": ["s7"]},
-                             task="final(G) & final(H)", horizon=4)
+                             task="final(G) & final(H)", horizon=4, collisions="ignore")
     model = ilp_mod.formulate(problem)
     assert model.merged == (0, 1, 2)
     assert model.milp.col_upper.max() == 3  # one integer flow carries all three
@@ -186,7 +186,13 @@ def small_problems(draw) -> Problem:
     return Problem.create(ws, robots=robots, regions=regions, task=task,
                           observation=ObservationModel(draw(st.sampled_from(["column", "row", "cell"])), unobs),
                           secret=tuple(r for r in robots if draw(st.booleans())),
-                          hide=draw(st.sampled_from(["final", "initial"])), horizon=draw(st.integers(1, 3)))
+                          hide=draw(st.sampled_from(["final", "initial"])), horizon=draw(st.integers(1, 3)),
+                          collisions=_collisions(draw, robots))
+
+
+def _collisions(draw, robots: dict) -> str:
+    """Both modes where the robots start apart; robots on one cell only under ``ignore``."""
+    return draw(st.sampled_from(["avoid", "ignore"])) if len(set(robots.values())) == len(robots) else "ignore"
 
 
 @settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
@@ -266,7 +272,7 @@ def test_lp_guidance_keeps_the_optimum(args):
     rows, robots, h, seed, hide = args
     note = _check_guidance(random_problem(rows, rows, robots, 2, h, seed, hide=hide))
     if args[:4] == (8, 4, 8, 6):  # the split LP hides r2 with a twin that exists only in aggregate
-        assert note.endswith("pair model on 751 arcs for r1, r2")
+        assert note.endswith("pair model on 470 arcs for r1, r2")  # (751 with collisions ignored)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

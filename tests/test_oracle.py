@@ -215,6 +215,8 @@ def random_problem(seed: int) -> Problem:
         hide=rng.choice(["final", "initial"]),
         horizon=rng.choice([1, 2, 2]),
         name=f"tiny-{seed}",
+        # both modes where the robots start apart (drawn last: the earlier draws stay as they were)
+        collisions=rng.choice(["avoid", "ignore"]) if len(set(robots.values())) == len(robots) else "ignore",
     )
 
 
@@ -249,6 +251,7 @@ def random_secure_problem(seed: int) -> Problem:
         hide=base.hide,
         horizon=base.horizon,
         name=f"tiny-secure-{seed}",
+        collisions=base.collisions,
         **kw,
     )
 
@@ -350,7 +353,8 @@ def test_k2_with_nothing_else_is_the_papers_notion():
                 assert hides(path) == (len(est) >= 2)
 
 
-COLLISION_MODES = ("avoid", "ignore", {"follow": True}, {"swap": False}, {"vertex": True, "follow": False})
+COLLISION_MODES = ("avoid", "ignore", {"follow": True}, {"swap": False}, {"vertex": True, "follow": False},
+                   {"vertex": False, "follow": True})
 
 
 def random_mapf_problem(seed: int) -> Problem:
@@ -373,6 +377,8 @@ def random_mapf_problem(seed: int) -> Problem:
         parts.append(f"visit(A, {rng.choice(names)})" if rng.random() < 0.5 else "visit(A)")
     if rng.random() < 0.2:
         parts = [f"(final(A, {rng.choice(names)}) | {' & '.join(parts)})"]
+    if rng.random() < 0.4:  # team-level atoms only (the paper's kind): some robot in each goal
+        parts = [f"final(goal_{r})" for r in names] + (["visit(A)"] if rng.random() < 0.4 else [])
     kind = rng.choice(["column", "row", "cell", "none"])
     unobs = frozenset(ws.index[c] for c in rng.sample(cells, rng.randint(0, 2)))
     return Problem.create(
@@ -426,13 +432,20 @@ def supports(engine: str, feature: str) -> bool:
 
 @pytest.mark.parametrize("engine", sorted(e for e in ENGINES if supports(e, "collisions")))
 def test_engines_match_the_oracle_on_dense_robots(engine):
+    checked = 0
     for seed in MAPF_SEEDS:
         problem = random_mapf_problem(seed)
         if not supports(engine, "robot_atoms") and problem.robot_atoms:
             continue
+        if engine == "paper-ilp" and paper_fragment(problem.task) is None:
+            continue
+        if engine != "search" and problem.collisions and "vertex" not in problem.collisions:
+            continue  # the ILPs' rows assume vertex conflicts (they refuse the others alone)
         expected = oracle(problem)
         got = engine_cost(problem, engine)
         assert got == expected, f"seed {seed}: {engine} gives {got}, the oracle {expected} ({problem.task})"
+        checked += 1
+    assert checked >= 30
 
 
 def test_the_mapf_generator_covers_both_outcomes():

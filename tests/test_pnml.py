@@ -52,6 +52,7 @@ def test_round_trip_weights_shared_starts_and_odd_cell_names():
     p = loads(
         "workspace:\n  graph: {cells: [dock A, b, c], edges: [[dock A, b], [b, c]]}\n"
         "observation: {labels: cell}\nrobots: {r1: dock A, r2: dock A}\nweights: {t3: 2.5}\nhorizon: 1\n"
+        "collisions: ignore\n"
     )
     text = to_pnml(p.net, p)
     back = read_pnml(text)

@@ -66,6 +66,8 @@ def problems(draw, fragment: bool = True) -> Problem:
         observation=ObservationModel(kind, unobs, zones=zones, per_transition=per_transition),
         secret=secret, hide=draw(st.sampled_from(["final", "initial"])),
         horizon=draw(st.integers(1, 3 if k > 1 or ws.n_cells > 6 else 4)), weights=weights,
+        # both modes where the robots start apart; robots on one cell only under ignore
+        collisions=draw(st.sampled_from(["avoid", "ignore"])) if len(set(robots.values())) == k else "ignore",
     )
 
 

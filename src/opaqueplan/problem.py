@@ -37,7 +37,7 @@ CONFLICTS = ("vertex", "swap", "follow")
 #: ``collisions: avoid`` is vertex and swap conflicts, as in MAPF.
 AVOID = frozenset({"vertex", "swap"})
 #: What a scenario that says nothing about collisions gets.
-DEFAULT_COLLISIONS = "ignore"
+DEFAULT_COLLISIONS = "avoid"
 
 
 def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:

@@ -16,6 +16,10 @@ Per robot j and for its twin (primed), per step i = 1..h: markings
 * (8e) ``M_o[0] = M'_o[0] = M_0``; (8f) ``Lᵀσ_o[i] = Lᵀσ'_o[i]`` for secret
   robots; (8g) the big-M final difference with ``y = [1..n]``, ``H = n``.
 * (7a)-(7c) the task Y ∧ A ∧ U over the real robots' markings.
+* Under ``collisions`` (not in the paper): per sub-step, the real robots'
+  markings sum to at most 1 in each cell (vertex), their firings of the
+  two transitions of an edge to at most 1 (swap), and their firings into
+  or out of a cell to at most 1 (follow). Twins take no part.
 
 Remark 1 (``hide: initial``) replaces (8e)/(8g) by (10'e)/(10'g): the real
 robot starts at M_0, the twin's start ``M'_o[0]`` becomes n more columns
@@ -176,6 +180,8 @@ def build(problem: Problem) -> MILP:
             b.add_block([(twin_final, y), (real_final, -y), (zbj, -H * one)], -inf, -1)
         b.add_block([(zj, one), (zbj, one)], 1, 1)
 
+    _collision_rows(b, problem, cols)
+
     # (7) the task over the real robots' markings M_u[i], M_o[i] (i = 1..h)
     visits = np.concatenate([np.concatenate([c[0], c[2]]) for j in range(k) for c in cols[j][False]])
     visit_cells = np.tile(np.arange(n), len(visits) // n)
@@ -193,6 +199,36 @@ def build(problem: Problem) -> MILP:
     for group in frag.final_groups:  # (7c)
         b.add_block([(finals, char(group, final_cells))], 1, inf)
     return b.build()
+
+
+def _collision_rows(b: MILPBuilder, problem: Problem, cols: list) -> None:
+    """Under ``collisions``, rows over the real robots only (twins take no part), per sub-step:
+    vertex ``Σ_j M_j ≤ 1``; swap ``Σ_j (σ_j[a→b] + σ_j[b→a]) ≤ 1`` per edge; follow
+    ``Σ_j (Pre + Post)[c] σ_j ≤ 1`` per cell (a move into c and one out of c never together)."""
+    kinds = problem.collisions
+    if not kinds or problem.n_robots < 2:
+        return
+    if "vertex" not in kinds:
+        # the rows below count a robot once per firing: exact only while no two robots share a cell
+        raise EngineError("engine paper-ilp: swap or follow conflicts without vertex conflicts need engine search")
+    net = problem.net
+    n, m = net.n_places, net.n_transitions
+    I_n = sp.identity(n, format="csr")
+    edge_of = {}
+    for t in range(m):
+        edge_of.setdefault(frozenset((int(net.src[t]), int(net.dst[t]))), []).append(t)
+    rows = [(e, t) for e, ts in enumerate(edge_of.values()) for t in ts]
+    E = sp.csr_matrix((np.ones(len(rows)), ([r for r, _ in rows], [t for _, t in rows])), shape=(len(edge_of), m))
+    touch = (net.Pre + (net.C + net.Pre)).tocsr().astype(float)  # into or out of each cell
+    real = [cols[j][False] for j in range(problem.n_robots)]
+    for i in range(problem.horizon):
+        for marking, firing in ((0, 1), (2, 3)):  # (M_u, σ_u), (M_o, σ_o)
+            if "vertex" in kinds:
+                b.add_block([(steps[i][marking], I_n) for steps in real], -np.inf, 1)
+            if "swap" in kinds:
+                b.add_block([(steps[i][firing], E) for steps in real], -np.inf, 1)
+            if "follow" in kinds:
+                b.add_block([(steps[i][firing], touch) for steps in real], -np.inf, 1)
 
 
 def decode(problem: Problem, milp: MILP, x: np.ndarray) -> tuple[list[tuple[int, ...]], dict[int, tuple[int, ...]]]:
@@ -215,6 +251,7 @@ class PaperILP:
     """ILP (10) solved by a MILP backend (HiGHS by default)."""
 
     name = "paper-ilp"
+    supports = frozenset({"collisions"})
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         if problem.horizon is None:  # horizon: auto

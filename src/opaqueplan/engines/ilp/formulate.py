@@ -5,7 +5,8 @@ in this order (the order fixes the column and row numbering):
 
 1. :func:`~.flows.add_merged_flow`: the non-secret robots, one integer flow;
 2. :func:`~.twins.add_secret_robots`: each secret robot with its twin;
-3. :func:`~.task.add_task_rows`: the task over the real flows.
+3. :func:`~.capacity.add_capacity_rows`: no two real robots collide (``collisions``);
+4. :func:`~.task.add_task_rows`: the task over the real flows.
 
 A new kind of row (collisions, more twins per robot) is one more builder
 module and one more line here.
@@ -15,7 +16,7 @@ Examples
 >>> from opaqueplan.examples import paper_problem
 >>> model = formulate(paper_problem(secret=("r1",)))
 >>> model.milp.n_cols, model.milp.n_rows, model.twin_models
-(206, 101, {0: 'pair'})
+(206, 127, {0: 'pair'})
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 from ...errors import EngineError
 from ...milp import MILP
 from ...problem import Problem
+from .capacity import add_capacity_rows
 from .codec import index_arcs, twin_columns
 from .flows import add_merged_flow
 from .model import Assembly, ILPModel
@@ -66,6 +68,7 @@ def formulate(
         asm.fail("the task is the constant false")
     add_merged_flow(asm)
     add_secret_robots(asm, twin_model, pair_keep or {}, same)
+    add_capacity_rows(asm)
     add_task_rows(asm, covers, rest)
     return _finish(asm, {"twin_model": twin_model, "visit_states": visit_states})
 

@@ -314,10 +314,19 @@ class CBS:
 
 
 def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
-    """Solve ``problem`` at its horizon with conflict-based search."""
+    """Solve ``problem`` at its horizon with conflict-based search.
+
+    Without robot-specific atoms the plain search runs first: when its
+    optimal plan (conflicts ignored) happens to be conflict-free, it is
+    optimal here too and no constraint tree is needed.
+    """
     t0 = time.perf_counter()
     h = problem.horizon
     assert h is not None
+    if not problem.robot_atoms:
+        plain = _plain(problem, name, t0)
+        if plain is not None:
+            return plain
     search = CBS(problem, h, options)
     build = time.perf_counter() - t0
     status, node, bound = search.run()
@@ -343,6 +352,25 @@ def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search") -> 
         if twin is not None:
             twins[j] = tuple(twin)
     return EngineResult(status, h, tuple(node.paths), twins, node.cost, stats)
+
+
+def _plain(problem: Problem, name: str, t0: float) -> EngineResult | None:
+    """The plain search's optimum when it has no conflict (or no plan at all), else None."""
+    from .explain import explain
+    from .solver import Solver
+
+    h = problem.horizon
+    solver = Solver(problem)
+    cost, entries, tabs = solver.optimum(h)
+    if not np.isfinite(cost):
+        stats = SolveStats(engine=name, solve_time=time.perf_counter() - t0, states=solver.n_states())
+        return EngineResult("infeasible", h, None, {}, None, stats, explain(problem, h, solver=solver))
+    paths, twins = solver.plan(h, entries, tabs)
+    if conflicts([tuple(p) for p in paths], problem.collisions, first_only=True):
+        return None
+    stats = SolveStats(engine=name, solve_time=time.perf_counter() - t0, bound=cost, gap=0.0,
+                       states=solver.n_states(), notes=("the plan without collision rules has no conflict",))
+    return EngineResult("optimal", h, paths, twins, cost, stats)
 
 
 def _reasons(search: CBS, status: str) -> tuple[str, ...]:
@@ -390,6 +418,8 @@ def cbs_auto_horizon(problem: Problem, options: SolveOptions, name: str = "searc
     loose = _loose(problem, options)
     if loose is not None and loose.paths is None:
         return loose  # no plan at any horizon even with conflicts ignored
+    if loose is not None and not conflicts([tuple(p) for p in loose.paths], problem.collisions, first_only=True):
+        return loose  # the least cost over all horizons, and conflict-free
     bound = 0.0 if loose is None else float(loose.cost)  # type: ignore[arg-type]
     why = f"stopped at max_horizon {limit}"
     for h in range(1, limit + 1):

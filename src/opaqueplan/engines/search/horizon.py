@@ -124,7 +124,12 @@ def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> En
     A result without a plan other than "infeasible" (a limit) ends the scan.
     """
     if fits(problem):
-        probe = search_auto_horizon(problem, options)
+        if problem.collisions or problem.robot_atoms:
+            from .cbs import cbs_auto_horizon
+
+            probe = cbs_auto_horizon(problem, options)
+        else:
+            probe = search_auto_horizon(problem, options)
         if probe.paths is None:
             return probe
         res = engine.solve(problem.replace(horizon=probe.horizon), options)
