@@ -101,7 +101,7 @@ class CompactILP:
     """The compact flow ILP solved by a MILP backend (HiGHS by default)."""
 
     name = "ilp"
-    supports = frozenset({"collisions"})
+    supports = frozenset({"collisions", "robot_atoms"})
     warm_start: bool = True
     lp_guided: bool = True  # with an incumbent, bound by the LP first, then prune (see guide)
 

@@ -41,8 +41,11 @@ def add_capacity_rows(asm: Assembly) -> None:
     if "vertex" not in kinds:
         # the rows below count a robot once per arc: exact only while no two robots share a cell
         raise EngineError("engine ilp: swap or follow conflicts without vertex conflicts need engine search")
-    parts = [(fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst"), fi)
-             for fi, fl in enumerate(asm.flows) if fl.real and fl.cols]
+    parts = [
+        (fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst"), fi)
+        for fi, fl in enumerate(asm.flows)
+        if fl.real and fl.cols
+    ]
     if not parts:
         return
     cols = np.concatenate([p[0] for p in parts])
@@ -60,8 +63,9 @@ def add_capacity_rows(asm: Assembly) -> None:
         edge = (s * n + np.minimum(a, c)) * n + np.maximum(a, c)
         _rows(asm, edge, k, o, many, "swap")
     if "follow" in kinds:  # each move counts at the cell it enters and at the cell it leaves
-        _rows(asm, np.concatenate([s * n + c, s * n + a]), np.concatenate([k, k]), np.concatenate([o, o]), many,
-              "follow")
+        _rows(
+            asm, np.concatenate([s * n + c, s * n + a]), np.concatenate([k, k]), np.concatenate([o, o]), many, "follow"
+        )
 
 
 def _rows(asm: Assembly, keys: np.ndarray, cols: np.ndarray, owner: np.ndarray, many: np.ndarray, kind: str) -> None:
@@ -79,6 +83,8 @@ def _rows(asm: Assembly, keys: np.ndarray, cols: np.ndarray, owner: np.ndarray, 
     if not sel.any():
         return
     rows = np.cumsum(need) - 1
-    mat = sp.csr_matrix((np.ones(int(sel.sum())), (rows[group[sel]], np.arange(int(sel.sum())))),
-                        shape=(int(need.sum()), int(sel.sum())))
+    mat = sp.csr_matrix(
+        (np.ones(int(sel.sum())), (rows[group[sel]], np.arange(int(sel.sum())))),
+        shape=(int(need.sum()), int(sel.sum())),
+    )
     asm.b.add_block([(cols[sel], mat)], upper=1.0, names=[f"{kind}_{i}" for i in range(int(need.sum()))])

@@ -98,6 +98,8 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
     paths: dict[int, tuple[int, ...]] = {}
     for j in model.merged:
         paths[j] = tuple(trace((MERGED, False), problem.starts[j]))
+    for j in model.named:
+        paths[j] = tuple(trace((j, False), problem.starts[j]))
     twins: dict[int, tuple[int, ...]] = {}
     for j, kind in model.twin_models.items():
         if kind == "split":
@@ -137,6 +139,9 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
             for s in range(1, h2 + 1):
                 arc_col[(j, s)] = model.arc_index[key(("merged",), p, s)]
                 x[arc_col[(j, s)]] += 1
+        for j in model.named:
+            for s in range(1, h2 + 1):
+                x[model.arc_index[key(("own", j), paths[j], s)]] = 1
         for j, kind in model.twin_models.items():
             p, q = paths[j], twins[j]
             for s in range(1, h2 + 1):
@@ -151,6 +156,9 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
         return None
     visited = {r for r, cells in problem.regions.items() if any(c in cells for p in paths for c in p[1:])}
     final = {r for r, cells in problem.regions.items() if any(p[-1] in cells for p in paths)}
+    for name, p in zip(problem.robots, paths):  # robot-specific atoms look for (region, robot)
+        visited |= {(r, name) for r, cells in problem.regions.items() if any(c in cells for c in p[1:])}
+        final |= {(r, name) for r, cells in problem.regions.items() if p[-1] in cells}
     for col, f in model.indicators:
         x[col] = float(evaluate(f, visited, final))
     m = model.milp

@@ -33,6 +33,18 @@ def add_merged_flow(asm: Assembly) -> None:
     add_flow(asm, Flow(("merged",), MERGED, False, True), layers, start, float(len(asm.merged)), "x")
 
 
+def add_named_flows(asm: Assembly) -> None:
+    """A binary flow for each non-secret robot that a robot-specific atom names (``final(R, r1)``)."""
+    problem, n = asm.problem, asm.n
+    for j in asm.named:
+        start = np.zeros(n)
+        start[problem.starts[j]] = 1
+        layers = sweep(asm.moves, start > 0, asm.allowed, asm.final_ok, asm.h2)
+        if not layers[0][problem.starts[j]]:
+            asm.fail(f"robot {problem.robots[j]} cannot reach an admissible final cell within the horizon")
+        add_flow(asm, Flow(("own", j), j, False, True), layers, start, 1.0, f"x_{problem.robots[j]}")
+
+
 def add_flow(
     asm: Assembly, fl: Flow, layers: list[np.ndarray], supply: np.ndarray | None, upper: float, integer_name: str
 ) -> None:

@@ -3,7 +3,8 @@
 Each builder adds its columns and rows to one :class:`~.model.Assembly`,
 in this order (the order fixes the column and row numbering):
 
-1. :func:`~.flows.add_merged_flow`: the non-secret robots, one integer flow;
+1. :func:`~.flows.add_merged_flow`: the non-secret robots, one integer flow
+   (:func:`~.flows.add_named_flows`: a flow each for those robot-specific atoms name);
 2. :func:`~.twins.add_secret_robots`: each secret robot with its twin;
 3. :func:`~.capacity.add_capacity_rows`: no two real robots collide (``collisions``);
 4. :func:`~.task.add_task_rows`: the task over the real flows.
@@ -28,7 +29,7 @@ from ...milp import MILP
 from ...problem import Problem
 from .capacity import add_capacity_rows
 from .codec import index_arcs, twin_columns
-from .flows import add_merged_flow
+from .flows import add_merged_flow, add_named_flows
 from .model import Assembly, ILPModel
 from .network import Moves
 from .task import MAX_TRACKED, add_task_rows, final_cells, split_clauses, visit_groups
@@ -67,6 +68,7 @@ def formulate(
     if trivially_false:
         asm.fail("the task is the constant false")
     add_merged_flow(asm)
+    add_named_flows(asm)
     add_secret_robots(asm, twin_model, pair_keep or {}, same)
     add_capacity_rows(asm)
     add_task_rows(asm, covers, rest)
@@ -89,8 +91,11 @@ def _assembly(problem: Problem, no_final: list[str], tracked: list[frozenset[int
     for g, cells in enumerate(tracked):
         bits[list(cells)] |= 1 << g
     secret = set(problem.secret_index)
-    merged = tuple(j for j in range(problem.n_robots) if j not in secret)
-    return Assembly(problem, Moves.of(problem), allowed, final_ok, tracked, bits, merged)
+    # robots that robot-specific atoms name are told apart from the others: a flow each
+    named_robots = {a.robot for a in problem.robot_atoms}
+    named = tuple(j for j in range(problem.n_robots) if j not in secret and problem.robots[j] in named_robots)
+    merged = tuple(j for j in range(problem.n_robots) if j not in secret and j not in named)
+    return Assembly(problem, Moves.of(problem), allowed, final_ok, tracked, bits, merged, named)
 
 
 def _finish(asm: Assembly, options: dict) -> ILPModel:
@@ -104,6 +109,7 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         twin_transition=twin_trans,
         twin_models=asm.twin_models,
         merged=asm.merged,
+        named=asm.named,
         arc_index=arc_index,
         indicators=asm.indicators,
         infeasible_reason=asm.reason,

@@ -84,6 +84,7 @@ class Assembly:
     tracked: list[frozenset[int]]
     bits: np.ndarray
     merged: tuple[int, ...]
+    named: tuple[int, ...] = ()  # non-secret robots named by robot-specific atoms: a flow each
     b: MILPBuilder = field(default_factory=MILPBuilder)
     flows: list[Flow] = field(default_factory=list)
     twin_models: dict[int, str] = field(default_factory=dict)
@@ -129,3 +130,4 @@ class ILPModel:
     pair_arcs: dict[int, int] = field(default_factory=dict)
     # the formulate() arguments that built it (twin_model, visit_states)
     options: dict = field(default_factory=dict)
+    named: tuple[int, ...] = ()  # non-secret robots with a flow of their own (named by robot-specific atoms)

@@ -102,6 +102,12 @@ class _Occupancy:
             cat(occ_cols), cat(occ_step), cat(occ_cell), cat(occ_src), cat(occ_flow))
         self.new = cat(occ_new)  # per column: the tracked groups it visits first (-1: not a visit-state flow)
         self.caps = caps
+        robot_of = np.array([fl.robot for fl in asm.flows], dtype=np.int64)
+        self.robot = robot_of[self.flow] if len(self.flow) else np.zeros(0, dtype=np.int64)
+
+    def _mine(self, robot: str | None) -> np.ndarray | bool:
+        """The columns a robot-specific atom of ``robot`` may count (all for a team-level atom)."""
+        return True if robot is None else self.robot == self.asm.problem.robots.index(robot)
 
     def atom_arcs(self, a: Atom, entries: bool = True) -> np.ndarray:
         """Arcs that make ``a`` true: into R at the last layer (final), or *entering* R (visit).
@@ -112,21 +118,21 @@ class _Occupancy:
         (M_0 is not counted, so a robot starting in R enters at sub-step 1).
         """
         cells = list(self.asm.problem.regions[a.region])
-        inside = np.isin(self.cell, cells)
+        inside = np.isin(self.cell, cells) & self._mine(a.robot)
         if a.kind == "final":
             return inside & (self.step == self.asm.h2)
         if not entries:
             return inside
         return inside & ((self.step == 1) | ~np.isin(self.src, cells))
 
-    def visit_terms(self, cells: set[int]) -> np.ndarray:
-        """Columns whose sum is the number of real robots that visit ``cells``."""
+    def visit_terms(self, cells: set[int], robot: str | None = None) -> np.ndarray:
+        """Columns whose sum is the number of real robots (or is 1 if ``robot``) that visit ``cells``."""
         mask = np.isin(self.cell, list(cells)) & ((self.step == 1) | ~np.isin(self.src, list(cells)))
         tracked = self.asm.tracked
         if cells in tracked:  # visit-state flows: the arcs into the state "cells visited", once per unit
             bit = 1 << tracked.index(cells)
             mask = np.where(self.new >= 0, (self.new & bit) > 0, mask)
-        return self.cols[mask]
+        return self.cols[mask & self._mine(robot)]
 
 
 def add_task_rows(asm: Assembly, covers: list[list[Atom]], rest: list[Formula]) -> None:
@@ -140,9 +146,12 @@ def add_task_rows(asm: Assembly, covers: list[list[Atom]], rest: list[Formula]) 
             if a.kind == "final":
                 mask |= occ.atom_arcs(a)
         terms = [oc[mask]]
-        visit_cells = set().union(*(problem.regions[a.region] for a in group if a.kind == "visit"))
+        visit_cells = set().union(*(problem.regions[a.region] for a in group if a.kind == "visit" and not a.robot))
         if visit_cells:
             terms.append(occ.visit_terms(visit_cells))
+        for a in group:
+            if a.kind == "visit" and a.robot:
+                terms.append(occ.visit_terms(set(problem.regions[a.region]), a.robot))
         cols = np.concatenate(terms)
         b.add_row((cols, np.ones(len(cols))), lower=1, name=f"task_{'_or_'.join(map(str, group))}")
 
@@ -154,12 +163,13 @@ def add_task_rows(asm: Assembly, covers: list[list[Atom]], rest: list[Formula]) 
         _polarity(c, +1, polarity)
     atom_var: dict[Atom, int] = {}
     for a in atoms(AndF(tuple(rest))):
-        y = int(b.add_cols(1, upper=1, integer=True, kind=AUX, names=[f"y_{a.kind}_{a.region}"])[0])
+        who = f"_{a.robot}" if a.robot else ""
+        y = int(b.add_cols(1, upper=1, integer=True, kind=AUX, names=[f"y_{a.kind}_{a.region}{who}"])[0])
         atom_var[a] = y
         indicators.append((y, a))
         mask = occ.atom_arcs(a)
         if +1 in polarity[a]:  # y = 1 only if some real robot is there
-            there = oc[mask] if a.kind == "final" else occ.visit_terms(set(problem.regions[a.region]))
+            there = oc[mask] if a.kind == "final" else occ.visit_terms(set(problem.regions[a.region]), a.robot)
             b.add_row((np.concatenate([[y], there]), np.concatenate([[1.0], -np.ones(len(there))])),
                       upper=0, name=f"link_{a.kind}_{a.region}_up")
         if -1 in polarity[a]:  # y = 0 forces every real flow out of the region, layer by layer

@@ -368,8 +368,14 @@ def _plain(problem: Problem, name: str, t0: float) -> EngineResult | None:
     paths, twins = solver.plan(h, entries, tabs)
     if conflicts([tuple(p) for p in paths], problem.collisions, first_only=True):
         return None
-    stats = SolveStats(engine=name, solve_time=time.perf_counter() - t0, bound=cost, gap=0.0,
-                       states=solver.n_states(), notes=("the plan without collision rules has no conflict",))
+    stats = SolveStats(
+        engine=name,
+        solve_time=time.perf_counter() - t0,
+        bound=cost,
+        gap=0.0,
+        states=solver.n_states(),
+        notes=("the plan without collision rules has no conflict",),
+    )
     return EngineResult("optimal", h, paths, twins, cost, stats)
 
 
