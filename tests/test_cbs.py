@@ -95,3 +95,15 @@ def test_the_ilps_refuse_swaps_without_vertex_conflicts():
     for engine in ("ilp", "paper-ilp"):
         with pytest.raises(EngineError, match="without vertex conflicts need engine search"):
             opaqueplan.solve(p, engine=engine)
+
+
+def test_the_collisions_option_overrides_the_scenario(cli, write):
+    path = write(SWAP.format(mode="avoid", h=4, rows=1))
+    r = cli("solve", path, "-e", "search")
+    assert r.code == 1 and "in conflict" in r.err
+    assert cli("solve", path, "-e", "search", "--collisions", "ignore").code == 0
+    r = cli("solve", path, "-e", "search", "--collisions", "vertex,bump")
+    assert r.code == 2 and "--collisions: unknown kind of conflict 'bump'" in r.err
+    shared = write(SWAP.format(mode="ignore", h=2, rows=1).replace("r2: s3", "r2: s1"), "shared.yaml")
+    r = cli("solve", shared, "-e", "search", "--collisions", "avoid")
+    assert r.code == 2 and "robots.r2: starts in s1, like r1" in r.err

@@ -79,3 +79,24 @@ def test_bad_step_and_file_name_are_refused(tmp_path, depot):
         write_waypoints(tmp_path / "w.txt", problem, plan, 1.0)
     write_waypoints(tmp_path / "w.csv", problem, plan, 1.0)
     assert (tmp_path / "w.csv").read_text().startswith("robot,index,time_s,x,y,yaw,cell,frame\n")
+
+
+def test_export_writes_waypoints_of_a_plan_file(cli, tmp_path):
+    plan_json = tmp_path / "depot.json"
+    assert cli("solve", DEPOT, "-e", "search", "-q", "--json", plan_json).code == 0
+    out = tmp_path / "w.yaml"
+    r = cli("export", DEPOT, "--plan", plan_json, "--waypoints", out, "--step-seconds", "2")
+    assert r.code == 0, r.err
+    assert "waypoints written to" in r.out and "2 s per sub-step" in r.out
+    doc = yaml.safe_load(out.read_text())
+    assert set(doc["robots"]) == {"r1", "r2", "r3"} and doc["frame_id"] == "map"
+    r = cli("export", DEPOT, "--waypoints", tmp_path / "solved.csv")  # no plan: the scenario is solved
+    assert r.code == 0, r.err
+    assert (tmp_path / "solved.csv").read_text().startswith("robot,")
+
+
+def test_export_refuses_a_bad_waypoint_file_or_step(cli, tmp_path):
+    r = cli("export", DEPOT, "--waypoints", tmp_path / "w.txt")
+    assert r.code == 2 and "--waypoints:" in r.err and "must end in .csv or .yaml" in r.err
+    r = cli("export", DEPOT, "--waypoints", tmp_path / "w.csv", "--step-seconds", "-1")
+    assert r.code == 2 and "--step-seconds: must be a positive number" in r.err

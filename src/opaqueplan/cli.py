@@ -86,6 +86,10 @@ def _main(
     ] = False,
 ) -> None:
     """Security-preserving multi-robot path planning (Shi et al., labeled Petri nets)."""
+CollisionsOpt = Annotated[
+    str | None,
+    typer.Option("--collisions", help="avoid, ignore, or kinds such as vertex,swap,follow (default: the scenario's)."),
+]
 
 
 @dataclass(frozen=True)
@@ -96,6 +100,7 @@ class SolveArgs:
     horizon: HorizonOpt = None
     time_limit: TimeOpt = None
     solver: SolverOpt = "highs"
+    collisions: CollisionsOpt = None
     json_out: JsonOpt = None
     plot_out: PlotOpt = None
     view_out: ViewOpt = None
@@ -153,6 +158,14 @@ def _parse_horizon(text: str | None) -> int | None | str:
     return h
 
 
+def _parse_collisions(text: str) -> object:
+    """``avoid``, ``ignore`` or a comma-separated list of conflict kinds."""
+    text = text.strip().lower()
+    if text in ("avoid", "ignore"):
+        return text
+    return [k.strip() for k in text.split(",") if k.strip()] or text
+
+
 def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
     """Refuse to write over an input file, or over an existing file without --force."""
     if path is None:
@@ -172,6 +185,8 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
 
     engine, quiet, json_out, plot_out, force = args.engine, args.quiet, args.json_out, args.plot_out, args.force
     view_out = args.view_out
+    if args.collisions is not None:
+        problem = problem.with_collisions(_parse_collisions(args.collisions))
     h = _parse_horizon(args.horizon)
     if h == "auto":
         problem = problem.replace(horizon=None)
@@ -327,18 +342,29 @@ def export(
         typer.Option("--engine", "-e", help="Whose model: auto is the ILP engine solve would use."),
     ] = "auto",
     pnml: Annotated[Path | None, typer.Option("--pnml", help="Write the labeled Petri net as PNML here.")] = None,
+    waypoints: Annotated[
+        Path | None, typer.Option("--waypoints", help="Write per-robot timed waypoints here (.csv or .yaml).")
+    ] = None,
+    plan_file: Annotated[
+        Path | None, typer.Option("--plan", help="The plan for --waypoints (default: solve the scenario).")
+    ] = None,
+    step_seconds: Annotated[float, typer.Option("--step-seconds", help="Seconds per sub-step (one move).")] = 1.0,
     horizon: HorizonOpt = None,
     force: ForceOpt = False,
 ) -> None:
-    """Write the labeled Petri net (PNML) or an engine's MILP (MPS/LP) for other tools."""
+    """Write the labeled Petri net (PNML), an engine's MILP (MPS/LP) or a plan's waypoints for other tools."""
     from .scenario import load
 
     try:
-        if output is None and pnml is None:
-            raise ScenarioError("export: give --model model.mps|model.lp and/or --pnml net.pnml")
+        if output is None and pnml is None and waypoints is None:
+            raise ScenarioError(
+                "export: give --model model.mps|model.lp, --pnml net.pnml and/or --waypoints FILE.csv|FILE.yaml"
+            )
         problem = load(scenario)
-        for opt, path in (("--model", output), ("--pnml", pnml)):
-            check_output(path, opt, force, (scenario,))
+        for opt, path in (("--model", output), ("--pnml", pnml), ("--waypoints", waypoints)):
+            check_output(path, opt, force, (scenario, *((plan_file,) if plan_file else ())))
+        if waypoints is not None:
+            _export_waypoints(scenario, problem, plan_file, waypoints, step_seconds)
         if pnml is not None:
             from .pnml import to_pnml
 
@@ -367,6 +393,25 @@ def export(
             print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
     except OpaqueplanError as exc:
         _fail(exc)
+
+
+def _export_waypoints(scenario: Path, problem, plan_file: Path | None, out: Path, step_seconds: float) -> None:
+    """The verified plan (read, or solved now) as per-robot timed waypoints."""
+    from .waypoints import write_waypoints
+
+    if out.suffix.lower() not in (".csv", ".yaml", ".yml"):
+        raise ScenarioError(f"--waypoints: {str(out)!r} must end in .csv or .yaml")
+    if plan_file is not None:
+        problem, plan = _load_plan(scenario, plan_file)
+        if not plan.report.ok:
+            raise ScenarioError(f"--plan: the plan fails verification: {plan.report.errors[0]}")
+    else:
+        from . import api
+
+        plan = api.solve(problem)
+        problem = problem.replace(horizon=plan.horizon)
+    write_waypoints(out, problem, plan, step_seconds)
+    print(f"waypoints written to {out} ({len(plan.robots)} robots, {step_seconds:g} s per sub-step)")
 
 
 @app.command()

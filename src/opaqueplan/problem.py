@@ -195,6 +195,13 @@ class Problem:
             knows_task=knows_task,
         )
 
+    def with_collisions(self, value: object, key: str = "--collisions") -> Problem:
+        """A copy under other collision rules (``avoid``, ``ignore``, a mapping or a set of kinds), checked."""
+        kinds = read_collisions(value, key)
+        if "vertex" in kinds:
+            _one_robot_per_cell(self.workspace, self.robots, self.starts, self.task, self.regions)
+        return dataclasses.replace(self, collisions=kinds)
+
     def replace(self, **changes) -> Problem:
         """A copy with some fields changed (``horizon=5``, ``secret=("r1",)``, ...)."""
         return dataclasses.replace(self, **changes)
