@@ -392,6 +392,8 @@ def random_mapf_problem(seed: int) -> Problem:
         horizon=rng.choice([1, 2, 3]) if k == 2 else rng.choice([2, 3]),
         collisions=rng.choice(COLLISION_MODES),
         name=f"mapf-{seed}",
+        # stronger secrecy now and then (drawn last: the earlier draws stay as they were)
+        **({"k": 3, "knows_task": rng.random() < 0.5} if rng.random() < 0.3 and len(cells) >= 4 else {}),
     )
 
 
@@ -441,11 +443,13 @@ def test_engines_match_the_oracle_on_dense_robots(engine):
             continue
         if engine != "search" and problem.collisions and "vertex" not in problem.collisions:
             continue  # the ILPs' rows assume vertex conflicts (they refuse the others alone)
+        if not is_plain(problem) and engine not in STRONG_ENGINES:
+            continue  # stronger secrecy: checked against the oracle above for the engines that plan it
         expected = oracle(problem)
         got = engine_cost(problem, engine)
         assert got == expected, f"seed {seed}: {engine} gives {got}, the oracle {expected} ({problem.task})"
         checked += 1
-    assert checked >= 30
+    assert checked >= 25
 
 
 def test_the_mapf_generator_covers_both_outcomes():

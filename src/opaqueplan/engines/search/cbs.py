@@ -58,10 +58,11 @@ import numpy as np
 
 from ...plan import SolveStats
 from ...problem import Problem
+from ...secrecy import plain_secret
 from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
 from ..base import EngineResult, SolveOptions
 from .combine import combine
-from .constrained import ConstrainedDP, Constraints
+from .constrained import ConstrainedDP, ConstrainedObserverDP, Constraints
 from .model import Model, compile_problem
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
@@ -177,6 +178,8 @@ class Tables:
         order = (*m.visit_atoms, *m.final_atoms)
         self.own = [sum(1 << i for i, a in enumerate(order) if a.robot is None or a.robot == r) for r in problem.robots]
         self.secret = set(problem.secret_index)
+        # secret robots asked for more than the paper's notion run over the intruder's estimate
+        self.strong = {j for j in self.secret if not plain_secret(problem, problem.robots[j])}
         self.tables: dict[tuple[int, frozenset], tuple[np.ndarray, np.ndarray]] = {}
         self.programs: OrderedDict[tuple[int, frozenset], ConstrainedDP] = OrderedDict()
         self.paths: dict[tuple[int, frozenset, int], tuple[list[int], list[int] | None]] = {}
@@ -188,7 +191,11 @@ class Tables:
         if dp is not None:
             self.programs.move_to_end(key)
             return dp
-        dp = ConstrainedDP(self.model, j, j in self.secret, Constraints.of(cons))
+        cons_ = Constraints.of(cons)
+        if j in self.strong:
+            dp: ConstrainedDP | ConstrainedObserverDP = ConstrainedObserverDP(self.model, j, cons_)
+        else:
+            dp = ConstrainedDP(self.model, j, j in self.secret, cons_)
         dp.advance(2 * self.h)
         self.runs += 1
         self.programs[key] = dp

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import Model
+from .observer import ObserverDP
 from .programs import RobotDP
 
 
@@ -61,13 +62,12 @@ class Constraints:
         return out
 
 
-class ConstrainedDP(RobotDP):
-    """The program of one robot (slot 0) under :class:`Constraints`."""
+class _Constrained:
+    """The constraint hooks of a one-robot program (mixed into :class:`RobotDP` or :class:`ObserverDP`)."""
 
     monotone = False
 
-    def __init__(self, model: Model, robot: int, secret: bool, constraints: Constraints) -> None:
-        super().__init__(model, [robot], secret)
+    def _setup(self, model: Model, constraints: Constraints) -> None:
         self.constraints = constraints
         self.full = constraints.full_steps()
         n = model.n
@@ -131,3 +131,19 @@ class ConstrainedDP(RobotDP):
 
     def _banned_move(self, k: int, a: int, b: int) -> bool:
         return (a, b) in self.constraints.moves.get(k, ())
+
+
+class ConstrainedDP(_Constrained, RobotDP):
+    """The program of one robot (slot 0, with its twin if secret) under :class:`Constraints`."""
+
+    def __init__(self, model: Model, robot: int, secret: bool, constraints: Constraints) -> None:
+        RobotDP.__init__(self, model, [robot], secret)
+        self._setup(model, constraints)
+
+
+class ConstrainedObserverDP(_Constrained, ObserverDP):
+    """The program of one secret robot under stronger secrecy (over its estimate) under :class:`Constraints`."""
+
+    def __init__(self, model: Model, robot: int, constraints: Constraints) -> None:
+        ObserverDP.__init__(self, model, robot)
+        self._setup(model, constraints)

@@ -249,6 +249,8 @@ class ObserverDP(RobotDP):
         for rc, w, prev in options:
             if k == 1 and rc == r and w == 0.0 and model.forbidden[rc]:
                 continue
+            if rc != r and self._banned_move(k, rc, r):  # under conflict constraints (constrained.py)
+                continue
             for pe in prev:
                 p = self.index.find(rc * CAP + pe)
                 if p < 0:
