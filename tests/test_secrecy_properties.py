@@ -44,6 +44,8 @@ def scenarios(draw) -> dict:
         secret=["r1"],
         hide=draw(st.sampled_from(["final", "initial"])),
         horizon=draw(st.integers(2, 3)),
+        # both modes where the robots start apart; robots on one cell only under ignore
+        collisions=draw(st.sampled_from(["avoid", "ignore"])) if len(set(robots.values())) == len(robots) else "ignore",
     )
 
 

@@ -421,7 +421,7 @@ def cbs_auto_horizon(problem: Problem, options: SolveOptions, name: str = "searc
     two more horizons (a heuristic, said in the plan's notes).
     """
     from ...plan import Plan
-    from .horizon import DEFAULT_MAX_HORIZON
+    from .model import DEFAULT_MAX_HORIZON
 
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
     best: EngineResult | None = None

@@ -124,10 +124,10 @@ def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> En
     A result without a plan other than "infeasible" (a limit) ends the scan.
     """
     if fits(problem):
-        if problem.collisions or problem.robot_atoms:
-            from .cbs import cbs_auto_horizon
+        if problem.collisions or problem.robot_atoms:  # conflict-based search, through the engine registry
+            from .. import get_engine
 
-            probe = cbs_auto_horizon(problem, options)
+            probe = get_engine("search").solve(problem, options)
         else:
             probe = search_auto_horizon(problem, options)
         if probe.paths is None:
