@@ -68,6 +68,10 @@ ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files th
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
 PlotOpt = Annotated[Path | None, typer.Option("--plot", help="Draw the plan here (.png, .svg or .pdf).")]
 ScenarioArg = Annotated[Path, typer.Argument(metavar="SCENARIO.yaml", help="Scenario YAML file.")]
+CollisionsOpt = Annotated[
+    str | None,
+    typer.Option("--collisions", help="avoid, ignore, or kinds such as vertex,swap,follow (default: the scenario's)."),
+]
 ViewOpt = Annotated[Path | None, typer.Option("--view", help="Write the interactive viewer here (.html).")]
 
 
@@ -86,10 +90,6 @@ def _main(
     ] = False,
 ) -> None:
     """Security-preserving multi-robot path planning (Shi et al., labeled Petri nets)."""
-CollisionsOpt = Annotated[
-    str | None,
-    typer.Option("--collisions", help="avoid, ignore, or kinds such as vertex,swap,follow (default: the scenario's)."),
-]
 
 
 @dataclass(frozen=True)
