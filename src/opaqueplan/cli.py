@@ -158,14 +158,6 @@ def _parse_horizon(text: str | None) -> int | None | str:
     return h
 
 
-def _parse_collisions(text: str) -> object:
-    """``avoid``, ``ignore`` or a comma-separated list of conflict kinds."""
-    text = text.strip().lower()
-    if text in ("avoid", "ignore"):
-        return text
-    return [k.strip() for k in text.split(",") if k.strip()] or text
-
-
 def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
     """Refuse to write over an input file, or over an existing file without --force."""
     if path is None:
@@ -186,7 +178,7 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
     engine, quiet, json_out, plot_out, force = args.engine, args.quiet, args.json_out, args.plot_out, args.force
     view_out = args.view_out
     if args.collisions is not None:
-        problem = problem.with_collisions(_parse_collisions(args.collisions))
+        problem = problem.with_collisions(args.collisions)
     h = _parse_horizon(args.horizon)
     if h == "auto":
         problem = problem.replace(horizon=None)

@@ -48,6 +48,8 @@ def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:
     >>> read_collisions("ignore")
     frozenset()
     """
+    if isinstance(value, str) and "," in value or value in CONFLICTS:  # "vertex,swap" on the command line
+        value = [k.strip() for k in str(value).split(",") if k.strip()]
     if value == "avoid":
         return AVOID
     if value == "ignore":

@@ -71,11 +71,12 @@ class SearchEngine:
 
     def solve(self, problem: Problem, options: SolveOptions) -> EngineResult:
         if problem.collisions or problem.robot_atoms:
-            from .cbs import cbs_auto_horizon, solve_cbs
+            from .cbs import cbs_auto_horizon, conflicts, solve_cbs
 
             if problem.horizon is None:
                 return cbs_auto_horizon(problem, options, self.name)
-            return solve_cbs(problem, options, self.name)
+            if problem.robot_atoms:
+                return solve_cbs(problem, options, self.name)
         if problem.horizon is None:
             return search_auto_horizon(problem, options, self.name)
         t0 = time.perf_counter()
@@ -91,6 +92,9 @@ class SearchEngine:
             stats = SolveStats(engine=self.name, build_time=build, solve_time=solve_time, states=solver.n_states())
             return EngineResult("infeasible", h, None, {}, None, stats, reasons)
         paths, twins = solver.plan(h, entries, tabs)
+        if problem.collisions and conflicts([tuple(p) for p in paths], problem.collisions, first_only=True):
+            # the optimum with conflicts ignored has one: search the constraint tree
+            return solve_cbs(problem, options, self.name, plain_first=False)
         stats = SolveStats(
             engine=self.name, build_time=build, solve_time=time.perf_counter() - t0 - build,
             bound=cost, gap=0.0, states=solver.n_states(),

@@ -60,7 +60,7 @@ from ...plan import SolveStats
 from ...problem import Problem
 from ...secrecy import plain_secret
 from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
-from ..base import EngineResult, SolveOptions
+from ..base import EngineResult, SolveOptions, report_phase
 from .combine import combine
 from .constrained import ConstrainedDP, ConstrainedObserverDP, Constraints
 from .model import Model, compile_problem
@@ -320,7 +320,7 @@ class CBS:
         return "infeasible", None, np.inf
 
 
-def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
+def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search", plain_first: bool = True) -> EngineResult:
     """Solve ``problem`` at its horizon with conflict-based search.
 
     Without robot-specific atoms the plain search runs first: when its
@@ -330,10 +330,11 @@ def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search") -> 
     t0 = time.perf_counter()
     h = problem.horizon
     assert h is not None
-    if not problem.robot_atoms:
+    if plain_first and not problem.robot_atoms:
         plain = _plain(problem, name, t0)
         if plain is not None:
             return plain
+    report_phase(options, f"search: conflict-based search over {2 * h} sub-steps")
     search = CBS(problem, h, options)
     build = time.perf_counter() - t0
     status, node, bound = search.run()
