@@ -49,63 +49,173 @@ CAP = 1 << 24
 
 
 class _Estimates:
-    """Interned estimate sets and their cached moves, for one secret robot."""
+    """Interned estimate sets and their cached moves, for one secret robot.
+
+    A set is a sorted array of items (``cell`` under ``hide: final``, ``start *
+    n + cell`` under ``hide: initial``), all sets in one flat array with
+    offsets; sets are interned by their bytes and moved in batches.
+    """
 
     def __init__(self, model: Model, robot: int) -> None:
         p = model.problem
         name = p.robots[robot]
+        self.m = model
         self.n = n = model.n
         self.initial = p.hide == "initial"
         self.level = p.secrecy_of(name)
         avoid, later = blocked_cells(p, name)
-        self.avoid = avoid
-        self.banned = avoid | later
+        self.banned = np.zeros(n, dtype=bool)
+        self.banned[list(avoid | later)] = True
         self.start = p.starts[robot]
         net = p.net
+        # plain adjacency for rebuilding twins (once per plan)
         self.eps: list[list[int]] = [[] for _ in range(n)]
         self.lab: list[dict[int, list[int]]] = [{} for _ in range(n)]
         for t in range(net.n_transitions):
             a, b, lab = int(net.src[t]), int(net.dst[t]), int(net.label_id[t])
-            if b in self.banned:
+            if self.banned[b]:
                 continue  # an alternative never enters a restricted cell after marking 0
             if lab < 0:
                 self.eps[a].append(b)
             else:
                 self.lab[a].setdefault(lab, []).append(b)
-        self.sets: list[frozenset[int]] = []
-        self.ids: dict[frozenset[int], int] = {}
+        self.ids: dict[bytes, int] = {}
+        self.ptr = [0]
+        self._flat: list[np.ndarray] = []
+        self.flat = np.zeros(0, dtype=np.int64)
         self.odd = np.zeros(0, dtype=np.int64)
         self.even: dict[int, int] = {}
         self.inv_odd: dict[int, list[int]] = {}
         self.inv_even: dict[int, list[int]] = {}
         self.L = max(model.n_labels, 1)
         coords = p.workspace.coords
-        self.xy = np.asarray(coords, dtype=float) if coords is not None else None
-        self.unit = scale(p.workspace)[0]
+        self.xy = np.asarray(coords, dtype=float) * scale(p.workspace)[0] if coords is not None else None
         if self.initial:
-            first = frozenset(c * n + c for c in range(n) if c not in avoid)
+            first = np.array([c * n + c for c in range(n) if c not in avoid], dtype=np.int64)
         else:
-            first = frozenset() if self.start in avoid else frozenset({self.start})
+            first = np.zeros(0, dtype=np.int64) if self.start in avoid else np.array([self.start], dtype=np.int64)
         self.first = self.intern(first)
+        self.empty = self.intern(np.zeros(0, dtype=np.int64))
 
-    def intern(self, s: frozenset[int]) -> int:
-        e = self.ids.get(s)
+    # -- storage ---------------------------------------------------------------------------
+    def intern(self, items: np.ndarray) -> int:
+        key = items.tobytes()
+        e = self.ids.get(key)
         if e is None:
-            e = self.ids[s] = len(self.sets)
+            e = self.ids[key] = len(self.ptr) - 1
             if e >= CAP:
                 raise MemoryError("search: too many distinct intruder estimates")
-            self.sets.append(s)
+            self._flat.append(items)
+            self.ptr.append(self.ptr[-1] + len(items))
         return e
 
-    def _grow_odd(self, s: frozenset[int]) -> frozenset[int]:
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._flat:
+            self.flat = np.concatenate([self.flat, *self._flat])
+            self._flat = []
+        return np.asarray(self.ptr, dtype=np.int64), self.flat
+
+    def items(self, e: int) -> np.ndarray:
+        ptr, flat = self._arrays()
+        return flat[ptr[e]:ptr[e + 1]]
+
+    def _expand_sets(self, eids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(owner index into ``eids``, item) of every item of every set."""
+        ptr, flat = self._arrays()
+        lo = ptr[eids]
+        own, rank = _expand(ptr[eids + 1] - lo)
+        return own, flat[lo[own] + rank]
+
+    # -- moves, in batches -----------------------------------------------------------------
+    def _moved(self, eids: np.ndarray, labels: np.ndarray | None) -> list[int]:
+        """Intern the set each of ``eids`` becomes (at an odd sub-step, or showing ``labels``)."""
+        n, model = self.n, self.m
+        own, items = self._expand_sets(eids)
+        cur = items % n
+        base = items - cur
+        if labels is None:
+            uptr, udst = model.moves["u"][0], model.moves["u"][1]
+            o2, r2 = _expand(uptr[cur + 1] - uptr[cur])
+            owners = np.concatenate([own, own[o2]])
+            new = np.concatenate([items, base[o2] + udst[uptr[cur[o2]] + r2]])
+        else:
+            q = cur * self.L + labels[own]
+            if model.label_range is not None:
+                lo, cnt = model.label_range[0][q], model.label_range[1][q]
+            else:
+                keys = model.by_label[0]
+                lo = np.searchsorted(keys, q, "left")
+                cnt = np.searchsorted(keys, q, "right") - lo
+            o2, r2 = _expand(cnt)
+            owners = own[o2]
+            new = base[o2] + model.by_label[1][lo[o2] + r2]
+        keep = ~self.banned[new % n]
+        owners, new = owners[keep], new[keep]
+        width = n * n if self.initial else n
+        code = np.unique(owners * width + new)
+        owners, new = np.divmod(code, width)
+        cuts = np.searchsorted(owners, np.arange(len(eids) + 1))
+        return [self.intern(new[cuts[i]:cuts[i + 1]]) for i in range(len(eids))]
+
+    def after_odd(self, e: np.ndarray) -> np.ndarray:
+        """The estimate id after an odd sub-step, for each id in ``e``."""
+        if len(self.odd) < len(self.ptr) - 1:
+            self.odd = np.concatenate([self.odd, np.full(len(self.ptr) - 1 - len(self.odd), -1, dtype=np.int64)])
+        todo = np.unique(e[self.odd[e] < 0])
+        if len(todo):
+            nxt = self._moved(todo, None)
+            self.odd = np.concatenate([self.odd, np.full(len(self.ptr) - 1 - len(self.odd), -1, dtype=np.int64)])
+            self.odd[todo] = nxt
+            for x, y in zip(todo.tolist(), nxt):
+                self.inv_odd.setdefault(y, []).append(x)
+        return self.odd[e]
+
+    def after_label(self, e: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """The estimate id after the robot shows ``labels`` at an even sub-step."""
+        keys = e * self.L + labels
+        uniq, inv = np.unique(keys, return_inverse=True)
+        got = [self.even.get(k, -1) for k in uniq.tolist()]
+        out = np.asarray(got, dtype=np.int64)
+        miss = np.flatnonzero(out < 0)
+        if len(miss):
+            x, lab = np.divmod(uniq[miss], self.L)
+            nxt = self._moved(x, lab)
+            out[miss] = nxt
+            for key, xi, li, y in zip(uniq[miss].tolist(), x.tolist(), lab.tolist(), nxt):
+                self.even[key] = y
+                self.inv_even.setdefault(y * self.L + li, []).append(xi)
+        return out[inv]
+
+    # -- the end test ------------------------------------------------------------------------
+    def accepts(self, eids: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """For each (estimate, robot cell): k - 1 other hidden cells, one at least ``spread`` away."""
         n = self.n
-        out = {x for x in s if x % n not in self.banned}
+        own, items = self._expand_sets(eids)
+        if self.initial:
+            hidden, valid = items // n, items % n == cells[own]
+            true = np.full(len(eids), self.start, dtype=np.int64)
+        else:
+            hidden, valid, true = items, np.ones(len(items), dtype=bool), cells
+        other = valid & (hidden != true[own])
+        count = np.bincount(own[other], minlength=len(eids))
+        ok = count >= self.level.k - 1
+        if self.level.spread is not None:
+            far = np.zeros(len(eids))
+            d = np.hypot(*(self.xy[hidden[other]] - self.xy[true[own[other]]]).T)
+            np.maximum.at(far, own[other], d)
+            ok &= far >= self.level.spread - 1e-9
+        return ok
+
+    # -- plain sets, for twins ---------------------------------------------------------------
+    def grow_odd(self, s: frozenset[int]) -> frozenset[int]:
+        n = self.n
+        out = {x for x in s if not self.banned[x % n]}
         for x in s:
             base, c = divmod(x, n)
             out.update(base * n + d for d in self.eps[c])
         return frozenset(out)
 
-    def _follow(self, s: frozenset[int], label: int) -> frozenset[int]:
+    def follow(self, s: frozenset[int], label: int) -> frozenset[int]:
         n = self.n
         out = set()
         for x in s:
@@ -113,50 +223,12 @@ class _Estimates:
             out.update(base * n + d for d in self.lab[c].get(label, ()))
         return frozenset(out)
 
-    def after_odd(self, e: np.ndarray) -> np.ndarray:
-        """The estimate id after an odd sub-step, for each id in ``e``."""
-        if len(self.odd) < len(self.sets):
-            self.odd = np.concatenate([self.odd, np.full(len(self.sets) - len(self.odd), -1, dtype=np.int64)])
-        todo = np.unique(e[self.odd[e] < 0])
-        for x in todo.tolist():
-            nxt = self.intern(self._grow_odd(self.sets[x]))
-            if len(self.odd) < len(self.sets):
-                self.odd = np.concatenate([self.odd, np.full(len(self.sets) - len(self.odd), -1, dtype=np.int64)])
-            self.odd[x] = nxt
-            self.inv_odd.setdefault(nxt, []).append(x)
-        return self.odd[e]
-
-    def after_label(self, e: np.ndarray, labels: np.ndarray) -> np.ndarray:
-        """The estimate id after the robot shows ``labels`` at an even sub-step."""
-        keys = e * self.L + labels
-        uniq, inv = np.unique(keys, return_inverse=True)
-        out = np.empty(len(uniq), dtype=np.int64)
-        for i, key in enumerate(uniq.tolist()):
-            nxt = self.even.get(key)
-            if nxt is None:
-                x, lab = divmod(key, self.L)
-                nxt = self.even[key] = self.intern(self._follow(self.sets[x], lab))
-                self.inv_even.setdefault(nxt * self.L + lab, []).append(x)
-            out[i] = nxt
-        return out[inv]
-
-    def hidden(self, e: int, cell: int) -> list[int]:
-        """Hidden cells of the alternatives with estimate ``e`` when the robot is in ``cell``."""
-        s, n = self.sets[e], self.n
+    def hidden(self, s: frozenset[int], cell: int) -> list[int]:
+        """Hidden cells of the alternatives in set ``s`` when the robot is in ``cell``."""
+        n = self.n
         if self.initial:
-            return [x // n for x in s if x % n == cell]
-        return list(s)
-
-    def accepts(self, e: int, cell: int) -> bool:
-        """The end test: k - 1 other hidden cells, one of them at least ``spread`` away."""
-        true = self.start if self.initial else cell
-        others = [c for c in self.hidden(e, cell) if c != true]
-        if len(others) < self.level.k - 1:
-            return False
-        if self.level.spread is None:
-            return True
-        d = np.hypot(*(self.xy[others] - self.xy[true]).T).max() * self.unit
-        return bool(d >= self.level.spread - 1e-9)
+            return sorted(x // n for x in s if x % n == cell)
+        return sorted(s)
 
 
 class ObserverDP(RobotDP):
@@ -187,9 +259,9 @@ class ObserverDP(RobotDP):
     def _end_ok(self, pairs: np.ndarray) -> np.ndarray:
         if len(self._ok) < len(self.index):
             self._ok = np.concatenate([self._ok, np.full(len(self.index) - len(self._ok), -1, dtype=np.int8)])
-        ok = self._ok[pairs]
-        for p in np.unique(pairs[ok < 0]).tolist():
-            self._ok[p] = self.est.accepts(int(self.index.twin[p]), int(self.index.real[p]))
+        todo = np.unique(pairs[self._ok[pairs] < 0])
+        if len(todo):
+            self._ok[todo] = self.est.accepts(self.index.twin[todo], self.index.real[todo])
         return self._ok[pairs] == 1
 
     def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -214,7 +286,7 @@ class ObserverDP(RobotDP):
             srcs, codes, costs, cells = [own], [rdst[edge] * CAP + ne], [rw[edge]], [rdst[edge]]
         src, code = np.concatenate(srcs), np.concatenate(codes)
         # an empty estimate never comes back: no alternative is left, the robot cannot be hidden
-        live = code % CAP != self.est.ids.get(frozenset(), -1)
+        live = code % CAP != self.est.empty
         return src[live], code[live], np.concatenate(costs)[live], np.concatenate(cells)[live]
 
     def paths(self, layer: int, states: list[int]) -> list[tuple[list[int], list[list[int]] | None]]:
@@ -269,16 +341,16 @@ class ObserverDP(RobotDP):
         """``k - 1`` alternatives of the path ``real`` with pairwise different hidden cells."""
         est, n = self.est, self.m.n
         net = self.m.problem.net
-        layers = [est.sets[est.first]]
+        layers = [frozenset(est.items(est.first).tolist())]
         for k, (a, b) in enumerate(zip(real, real[1:]), start=1):
             s = layers[-1]
             if k % 2 == 1:
-                s = est._grow_odd(s)
+                s = est.grow_odd(s)
             elif a != b:
-                s = est._follow(s, int(net.label_id[net.move[(a, b)]]))
+                s = est.follow(s, int(net.label_id[net.move[(a, b)]]))
             layers.append(s)
         true = est.start if est.initial else real[-1]
-        others = [c for c in est.hidden(est.intern(layers[-1]), real[-1]) if c != true]
+        others = [c for c in est.hidden(layers[-1], real[-1]) if c != true]
         if est.xy is not None:
             others.sort(key=lambda c: (-math.dist(est.xy[c], est.xy[true]), c))  # the farthest first
         out = []
