@@ -40,12 +40,17 @@ import math
 
 import numpy as np
 
+from ...errors import LimitError
 from ...secrecy import blocked_cells, scale
 from .model import Model
 from .programs import RobotDP, _expand, _PairIndex
 
 #: Estimate ids stay below this; a state's code is ``cell * CAP + estimate id``.
 CAP = 1 << 24
+#: The program stops (a limit, exit 3) rather than grow past about 2 GB: states, pairs, stored set items.
+STATE_LIMIT = 40_000_000
+PAIR_LIMIT = 8_000_000
+ITEM_LIMIT = 60_000_000
 
 
 class _Estimates:
@@ -104,7 +109,7 @@ class _Estimates:
         if e is None:
             e = self.ids[key] = len(self.ptr) - 1
             if e >= CAP:
-                raise MemoryError("search: too many distinct intruder estimates")
+                raise LimitError("engine search: too many distinct intruder estimates")
             self._flat.append(items)
             self.ptr.append(self.ptr[-1] + len(items))
         return e
@@ -284,10 +289,20 @@ class ObserverDP(RobotDP):
         else:  # waiting keeps the estimate: the layer copy does it
             ne = self.est.after_label(e[own], rlab[edge])
             srcs, codes, costs, cells = [own], [rdst[edge] * CAP + ne], [rw[edge]], [rdst[edge]]
+        self._check_size()
         src, code = np.concatenate(srcs), np.concatenate(codes)
         # an empty estimate never comes back: no alternative is left, the robot cannot be hidden
         live = code % CAP != self.est.empty
         return src[live], code[live], np.concatenate(costs)[live], np.concatenate(cells)[live]
+
+    def _check_size(self) -> None:
+        pairs, items = len(self.index), self.est.ptr[-1]
+        if pairs > PAIR_LIMIT or pairs * self.M > STATE_LIMIT or items > ITEM_LIMIT:
+            name = self.m.problem.robots[self.robots[0]]
+            raise LimitError(
+                f"engine search: the intruder's estimates of {name} grew past {pairs:,} (cell, estimate) pairs "
+                f"and {items:,} stored cells by sub-step {self.layer + 1}; a smaller k, spread or horizon fits"
+            )
 
     def paths(self, layer: int, states: list[int]) -> list[tuple[list[int], list[list[int]] | None]]:
         out = []

@@ -43,7 +43,14 @@ def estimate_states(problem: Problem) -> int:
     else:
         pairs = n * n
     plain = len({s for j, s in enumerate(problem.starts) if j not in problem.secret_index})
-    return M * (plain * n + len(problem.secret) * pairs)
+    # A robot under stronger secrecy carries the intruder's estimate, not one twin cell: its states are
+    # (cell, estimate), about as many as the pairs for k = 2 and more with every further cell to keep
+    # apart (k - 1 twins; measured: warehouse h = 20, k = 3 touches about 4x the pairs of k = 2).
+    from ...secrecy import plain_secret
+
+    strong = sum(2 * max(1, problem.secrecy_of(s).k - 1) for s in problem.secret if not plain_secret(problem, s))
+    plain_secrets = len(problem.secret) - sum(1 for s in problem.secret if not plain_secret(problem, s))
+    return M * (plain * n + plain_secrets * pairs + strong * pairs)
 
 
 def fits(problem: Problem) -> bool:
