@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from collections import deque
 from pathlib import Path
 
@@ -40,6 +41,7 @@ MAPS = {
     "random-32-32-10": ("random-32-32-10.map", "random-32-32-10-random-1.scen"),
     "warehouse": ("warehouse-10-20-10-2-1.map", "warehouse-10-20-10-2-1-random-1.scen"),
 }
+ILP_MAX_AGENTS = 10  # and only on random-32-32-10: larger models outgrow the memory of the machine
 MAPF = [("random-32-32-10", 10), ("random-32-32-10", 20), ("random-32-32-10", 30), ("warehouse", 10), ("warehouse", 20)]
 
 
@@ -97,7 +99,7 @@ def secret_instance():
 
 
 def ours(path: Path, engine: str, limit: float) -> dict:
-    out_json = path.with_suffix(f".{engine}.plan.json")
+    out_json = Path(tempfile.gettempdir()) / f"{path.stem}.{engine}.plan.json"  # outside the repository
     cmd = [
         *opaqueplan_cmd(),
         "solve",
@@ -181,6 +183,8 @@ def main() -> int:
         for key, k in MAPF:
             path, h = mapf_instance(key, k)
             for eng in engines:
+                if eng == "ilp" and (k > ILP_MAX_AGENTS or key != "random-32-32-10"):
+                    continue
                 r = ours(path, eng, args.time_limit)
                 if r["code"] != 0:
                     print(
