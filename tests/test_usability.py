@@ -118,7 +118,8 @@ def test_engines_report_their_long_phases():
 
     p = paper_problem()
     ilp = _phases("ilp", p)
-    assert ilp[:2] == ["ilp: building the model for h = 4", "ilp: a warm start from the search engine"]
+    # the warm start comes first: a build stopped by the clock falls back on it
+    assert ilp[:2] == ["ilp: a warm start from the search engine", "ilp: building the model for h = 4"]
     assert "ilp: LP guidance (the LP relaxation and reduced-cost fixing)" in ilp or any(
         re.fullmatch(r"ilp: highs solves \d+ variables, \d+ rows", s) for s in ilp)
     assert _phases("paper-ilp", p)[:2] == ["paper-ilp: building ILP (10) for h = 4",
@@ -130,8 +131,9 @@ def test_engines_report_their_long_phases():
     assert horizons == [f"search, horizon auto: h = {h}" for h in range(1, len(horizons) + 1)]
     assert len(horizons) >= 4  # the optimum is at h = 4
     scan = scan[: 1 + len(horizons)]
-    # Another engine's horizon scan shows the search engine's scan, then its own build at the chosen horizon.
-    assert _phases("ilp", p.replace(horizon=None))[len(scan)] == "ilp: building the model for h = 4"
+    # Another engine's horizon scan shows the search engine's scan, then its own run at the chosen horizon.
+    after = _phases("ilp", p.replace(horizon=None))[len(scan):]
+    assert after[:2] == ["ilp: a warm start from the search engine", "ilp: building the model for h = 4"]
 
 
 def test_a_long_phase_is_announced_while_it_runs_timed_from_the_start():

@@ -10,29 +10,35 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
+
+from . import limits
 from .engines import SolveOptions, check_support, get_engine
 from .engines.base import report_phase
 from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
 from .secrecy import STRONG_ENGINES, is_plain, require_engine
+from .solvers.base import relative_gap
 from .verify import VerificationReport, verify
 
 
-def pick_engine(problem: Problem, engine: str) -> str:
+def pick_engine(problem: Problem, engine: str, memory_limit: int | None = None) -> str:
     """The engine ``auto`` stands for on this problem.
 
-    ``search`` when its state space is small enough (see
-    :func:`opaqueplan.engines.search.estimate_states`), else the compact ILP.
+    ``search`` when the formula has few atoms and its memory estimate at the
+    problem's horizon fits the memory limit (see
+    :mod:`opaqueplan.engines.sizes`), else the compact ILP.
     """
     if engine != "auto":
         return engine
     if not is_plain(problem) and STRONG_ENGINES:
         return "search" if "search" in STRONG_ENGINES else STRONG_ENGINES[0]
-    from .engines import ENGINES
-    from .engines.search import fits
+    from .engines import ENGINES, sizes
+    from .engines.search import AUTO_MAX_ATOMS
+    from .spec import atoms
 
-    if fits(problem):
+    if len(atoms(problem.task)) <= AUTO_MAX_ATOMS and sizes.fits(problem, "search", memory_limit):
         return "search"
     return "ilp" if "ilp" in ENGINES else "paper-ilp"
 
@@ -62,12 +68,32 @@ def solve(
     options = options or SolveOptions(**option_values)
     if horizon is not None:
         problem = problem.replace(horizon=horizon)
-    name = pick_engine(problem, engine)
+    name = pick_engine(problem, engine, options.memory_limit)
     require_engine(problem, name)
     eng = get_engine(name)
     check_support(problem, eng)
-    plan = _run(problem, eng, options)
-    return with_price(problem, plan, options) if price and problem.secret else plan
+    from .engines.sizes import check_size
+
+    check_size(problem, name, options.memory_limit)  # before anything big is allocated
+    with limits.run(options.time_limit) as clock:  # the command line's clock when it started one
+        if clock.time_limit is not None:
+            options = dataclasses.replace(options, time_limit=max(clock.remaining() or 0.0, 0.05))
+        if options.progress is not None:
+            options = dataclasses.replace(options, progress=_honest_progress(options.progress, _floor(problem)))
+        try:
+            plan = _run(problem, eng, options, clock)
+        except limits.TimeUp:
+            raise LimitError(
+                f"engine {eng.name}: the time limit of {clock.time_limit:g} s was spent before a plan was found"
+            ) from None
+        if not (price and problem.secret):
+            return plan
+        try:
+            if clock.expired():
+                raise limits.TimeUp()
+            return with_price(problem, plan, options)
+        except (limits.TimeUp, limits.Interrupted):  # the plan stands; only its price is missing
+            return dataclasses.replace(plan, plain_note="cost without secrecy: not computed (stopped by the clock)")
 
 
 def with_price(problem: Problem, plan: Plan, options: SolveOptions) -> Plan:
@@ -87,15 +113,25 @@ def with_price(problem: Problem, plan: Plan, options: SolveOptions) -> Plan:
     return replace(plan, plain_cost=best.cost)
 
 
-def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
+def _run(problem: Problem, eng, options: SolveOptions, clock: limits.Clock) -> Plan:
     try:
         res = eng.solve(problem, options)
+        if res.paths is None and clock.interrupted:
+            raise limits.Interrupted(clock.signal_name)
+        if res.paths is not None and clock.interrupted and res.status != "optimal":
+            res = dataclasses.replace(res, status="interrupted")  # the best plan when the signal came
         if res.paths is not None:
             report_phase(options, "verifying the plan")
             plan = Plan.from_paths(
                 problem, res.horizon, res.paths, res.twins, status=res.status, engine=eng.name, stats=res.stats
             )
-            report = verify(problem, plan)
+            if plan.stats is not None and plan.status != "optimal":  # the bound of a stopped solve, made valid
+                bound = honest_bound(plan.stats.bound, plan.cost, _floor(problem))
+                plan = dataclasses.replace(
+                    plan, stats=dataclasses.replace(plan.stats, bound=bound, gap=relative_gap(plan.cost, bound))
+                )
+            with limits.grace():
+                report = verify(problem, plan)
     finally:
         report_phase(options, None)  # the run is over: no phase left to announce
     if res.paths is None:
@@ -110,6 +146,41 @@ def _run(problem: Problem, eng, options: SolveOptions) -> Plan:
     if not report.ok:
         raise VerificationError(f"engine {eng.name} produced a plan the verifier rejects: {report.errors[0]}")
     return plan.with_report(report)
+
+
+def _floor(problem: Problem) -> float | None:
+    """The trivial lower bound: 0 when no move has a negative cost (weights are never negative)."""
+    return 0.0 if bool((problem.weights >= 0).all()) else None
+
+
+def honest_bound(bound: float | None, incumbent: float | None, floor: float | None) -> float | None:
+    """A reported lower bound kept valid: never below ``floor``, never above the incumbent.
+
+    >>> honest_bound(-3.0, 6.0, 0.0), honest_bound(7.0, 6.0, 0.0), honest_bound(None, 6.0, 0.0)
+    (0.0, 6.0, 0.0)
+    """
+    import math
+
+    if bound is None or math.isnan(bound):
+        bound = -math.inf
+    if floor is not None:
+        bound = max(bound, floor)
+    if incumbent is not None:
+        bound = min(bound, incumbent)
+    return bound if math.isfinite(bound) else None
+
+
+def _honest_progress(report, floor: float | None):
+    """Progress events with the same valid bound as the summary and the JSON."""
+
+    def emit(event: dict) -> None:
+        if "bound" not in event and "incumbent" not in event:  # a phase, not a solver event
+            report(event)
+            return
+        bound = honest_bound(event.get("bound"), event.get("incumbent"), floor)
+        report({**event, "bound": bound, "gap": relative_gap(event.get("incumbent"), bound)})
+
+    return emit
 
 
 __all__ = ["Plan", "VerificationReport", "pick_engine", "solve", "verify"]

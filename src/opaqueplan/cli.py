@@ -3,7 +3,8 @@
 Exit status: 0 with a plan (or a plan that verifies), 1 when there is
 provably none (or the plan fails verification), 2 for invalid input,
 3 when a limit stopped the search without a plan, 4 when an engine's plan
-fails the verifier (a bug: that plan is never shown).
+fails the verifier (a bug: that plan is never shown), 130 when Ctrl-C or
+SIGTERM stopped the run (see :mod:`opaqueplan.exits`).
 """
 
 from __future__ import annotations
@@ -18,15 +19,16 @@ from typing import Annotated, Literal
 
 import typer
 from typer._click import exceptions as click_errors  # typer's own click: its errors are these
-from typer.core import TyperGroup
 
+from . import limits
 from .engines import ENGINES
 from .errors import OpaqueplanError, ScenarioError
+from .exits import INTERRUPTED, Boundary, fail, finish
 from .files import write_text_atomic
 from .solvers import BACKENDS
 
 
-class _OneLineErrors(TyperGroup):
+class _OneLineErrors(Boundary):
     """A bad option or argument is one line on stderr (``error: ...``, exit 2), like every other bad input."""
 
     def main(self, *args, standalone_mode: bool = True, **kwargs):
@@ -61,8 +63,13 @@ Engines = Literal[("auto", *ENGINES)]  # type: ignore[valid-type]
 Solvers = Literal[tuple(BACKENDS)]  # type: ignore[valid-type]
 EngineOpt = Annotated[Engines, typer.Option("--engine", "-e", help="Engine; auto picks search when it fits.")]
 HorizonOpt = Annotated[str | None, typer.Option("--horizon", "-H", help="Horizon h, or 'auto'.")]
-TimeOpt = Annotated[float | None, typer.Option("--time-limit", "-t", help="Seconds for the whole run.")]
-SolverOpt = Annotated[Solvers, typer.Option("--solver", help="MILP backend for the ILP engines.")]
+TimeOpt = Annotated[
+    float | None, typer.Option("--time-limit", "-t", help="Seconds for the whole run: reading, solving, verifying.")
+]
+SolverOpt = Annotated[Solvers | None, typer.Option("--solver", help="MILP backend of the ILP engines (default highs).")]
+MemoryOpt = Annotated[
+    str | None, typer.Option("--memory-limit", help="Largest model or state space, e.g. 4G (default: half the memory).")
+]
 JsonOpt = Annotated[Path | None, typer.Option("--json", help="Write the plan as JSON here.")]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace output files that exist.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing but errors.")]
@@ -99,7 +106,8 @@ class SolveArgs:
     engine: EngineOpt = "auto"
     horizon: HorizonOpt = None
     time_limit: TimeOpt = None
-    solver: SolverOpt = "highs"
+    solver: SolverOpt = None
+    memory_limit: MemoryOpt = None
     collisions: CollisionsOpt = None
     json_out: JsonOpt = None
     plot_out: PlotOpt = None
@@ -159,16 +167,10 @@ def _parse_horizon(text: str | None) -> int | None | str:
 
 
 def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
-    """Refuse to write over an input file, or over an existing file without --force."""
-    if path is None:
-        return
-    for p in inputs:
-        if p.exists() and path.exists() and path.resolve() == p.resolve():
-            raise ScenarioError(f"{option}: {str(path)!r} is an input file; choose another output")
-    if path.exists() and not force:
-        raise ScenarioError(f"{option}: {str(path)!r} exists (use --force to replace it)")
-    if not path.parent.exists():
-        raise ScenarioError(f"{option}: folder {str(path.parent)!r} does not exist")
+    """Refuse an output path before any work: see :func:`opaqueplan.files.check_output`."""
+    from .files import check_output as check
+
+    check(path, option, force, inputs)
 
 
 def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
@@ -184,22 +186,27 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
         problem = problem.replace(horizon=None)
     elif h is not None:
         problem = problem.replace(horizon=h)
-    check_output(json_out, "--json", force, inputs)
+    from .files import check_distinct
+
+    outputs = {"--json": json_out, "--plot": plot_out, "--view": view_out}
+    check_distinct(outputs)
+    for opt, path in outputs.items():
+        check_output(path, opt, force, inputs)
     if plot_out is not None:
         from .plot import check_format
 
         check_format(plot_out, "--plot")  # before solving: a long solve must not end in a refusal
-        check_output(plot_out, "--plot", force, inputs)
     if view_out is not None:
         from .view import check_format as check_html
 
         check_html(view_out, "--view")
-        check_output(view_out, "--view", force, inputs)
-    outputs = [p.resolve() for p in (json_out, plot_out, view_out) if p is not None]
-    if len(set(outputs)) < len(outputs):
-        raise ScenarioError("--json, --plot and --view: give each output its own file")
     console = _console()
-    chosen = api.pick_engine(problem, engine)
+    from .engines.sizes import parse_memory
+
+    memory = parse_memory(args.memory_limit)
+    chosen = api.pick_engine(problem, engine, memory_limit=memory)
+    if chosen == "search" and args.solver is not None:
+        print(f"warning: --solver {args.solver} is ignored: engine search needs no MILP solver", file=sys.stderr)
     if not quiet and engine == "auto":
         console.print(f"engine auto: using {chosen}")
     progress = None
@@ -207,8 +214,22 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
         from .progress import ProgressPrinter
 
         progress = ProgressPrinter(_console(stderr=True))
-    options = SolveOptions(solver=args.solver, time_limit=args.time_limit, progress=progress)
+    options = SolveOptions(
+        solver=args.solver or "highs", time_limit=args.time_limit, progress=progress, memory_limit=memory
+    )
     plan = api.solve(problem, chosen, options=options)
+    with limits.grace():  # the plan is found: it is shown and written even just past the limit
+        _show(problem, plan, args, console)
+    clock = limits.current()
+    if plan.status == "interrupted" or (clock is not None and clock.interrupted):
+        name = clock.signal_name if clock is not None and clock.signal_name else "SIGINT"
+        what = "marked interrupted" if plan.status == "interrupted" else f"status {plan.status}"
+        raise fail(f"interrupted ({name}): the best verified plan so far is shown, {what}", INTERRUPTED)
+    return plan
+
+
+def _show(problem, plan, args: SolveArgs, console) -> None:
+    quiet, json_out, plot_out, view_out = args.quiet, args.json_out, args.plot_out, args.view_out
     if json_out is not None:
         write_text_atomic(json_out, plan.to_json() + "\n")
     if not quiet:
@@ -232,7 +253,6 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
         save_view(problem, plan, view_out)
         if not quiet:
             console.print(f"viewer written to {view_out}", markup=False)
-    return plan
 
 
 def _fonts_notice(quiet: bool = False) -> None:
@@ -250,6 +270,7 @@ def solve(scenario: ScenarioArg, args: SolveArgs) -> None:
     from .scenario import load
 
     try:
+        limits.set_time_limit(limits.check_time_limit(args.time_limit))  # the clock started before any reading
         problem = load(scenario)
         _solve_and_show(problem, args, (scenario,))
     except OpaqueplanError as exc:
@@ -311,6 +332,7 @@ def example(
     from .scenario import loads
 
     try:
+        limits.set_time_limit(limits.check_time_limit(args.time_limit))
         if name not in EXAMPLES:
             raise ScenarioError(f"example: unknown example {name!r} (known: {', '.join(EXAMPLES)})")
         text = example_yaml(name)
@@ -581,11 +603,18 @@ def view(
 
 def main() -> None:
     """Entry point of the ``opaqueplan`` script."""
+    code: int | str | None = 0
     try:
         app()
+    except SystemExit as exc:
+        code = exc.code
     except OpaqueplanError as exc:  # raised outside a command body
         print(f"error: {exc}", file=sys.stderr)
-        sys.exit(exc.exit_code)
+        code = exc.exit_code
+    except KeyboardInterrupt:  # before the command's own handler was installed
+        print("error: interrupted (SIGINT) before a plan was found", file=sys.stderr)
+        code = INTERRUPTED
+    finish(code)
 
 
 if __name__ == "__main__":

@@ -46,6 +46,54 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Refuse an output path before any work is done, with a one-line error naming ``option``.
+
+    Refused: an input file, a folder, a missing or unwritable folder, and
+    anything but a regular file where one exists (a FIFO, a device); an
+    existing regular file only without ``force``.
+    """
+    from .errors import ScenarioError
+
+    if path is None:
+        return
+    name = shorten(str(path))
+    for p in inputs:
+        if p.exists() and path.exists() and path.resolve() == p.resolve():
+            raise ScenarioError(f"{option}: {name} is an input file; choose another output")
+    if path.is_dir():
+        raise ScenarioError(f"{option}: {name} is a folder; give a file name")
+    if path.exists() or path.is_symlink():
+        try:
+            mode = path.stat().st_mode
+        except OSError as exc:
+            raise ScenarioError(f"{option}: cannot use {name}: {exc.strerror or exc}") from None
+        if not stat.S_ISREG(mode):
+            kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device" if _is_device_mode(mode) else "not a regular file"
+            raise ScenarioError(f"{option}: {name} is {kind}; only regular files are written (and replaced)")
+        if not force:
+            raise ScenarioError(f"{option}: {name} exists (use --force to replace it)")
+    folder = path.parent
+    if not folder.is_dir():
+        raise ScenarioError(f"{option}: folder {shorten(str(folder))} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{option}: folder {shorten(str(folder))} is not writable")
+
+
+def check_distinct(outputs: dict[str, Path | None]) -> None:
+    """Refuse two output options naming one file (the second would silently replace the first)."""
+    from .errors import ScenarioError
+
+    seen: dict[Path, str] = {}
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise ScenarioError(f"{option}: {shorten(str(path))} is also the {seen[key]} file; give each its own")
+        seen[key] = option
+
+
 #: Input files larger than this are refused (bytes); ``OPAQUEPLAN_MAX_FILE_SIZE`` raises it.
 DEFAULT_MAX_FILE_SIZE = 256 * 2**20
 
@@ -132,7 +180,11 @@ def read_text(path: Path, key: str, what: str = "file") -> str:
 
 
 def _is_device(st: os.stat_result) -> bool:
-    return stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+    return _is_device_mode(st.st_mode)
+
+
+def _is_device_mode(mode: int) -> bool:
+    return stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
 
 
 #: Values quoted in error messages are cut to this many characters.

@@ -322,6 +322,8 @@ class Plan:
             else:
                 head += " (no lower bound yet)"
         lines = [f"{head}, horizon {self.horizon}, engine {self.engine}"]
+        if self.status != "optimal" and stats is not None:
+            lines += [f"  note: {n}" for n in stats.notes if n.startswith("horizon auto")]  # why not proven
         if self.plain_note is not None:
             lines.append(self.plain_note)
         for r in self.robots:

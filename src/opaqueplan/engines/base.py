@@ -21,6 +21,7 @@ class SolveOptions:
     mip_gap: float | None = None
     seed: int = 0
     verbose: bool = False
+    memory_limit: int | None = None  # bytes; None: half the machine's memory (see engines.sizes)
     progress: Callable[[dict], None] | None = field(default=None, compare=False)
 
 

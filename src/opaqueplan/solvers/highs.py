@@ -5,11 +5,13 @@ from __future__ import annotations
 import os
 import re
 import sys
+import threading
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
+from .. import limits
 from ..errors import SolverError
 from ..milp import MILP
 from .base import ERROR, INFEASIBLE, OPTIMAL, TIME_LIMIT, SolverBackend, SolverOptions, SolverResult, relative_gap
@@ -68,6 +70,63 @@ def _report_progress(h, report) -> None:
     h.cbMipInterrupt.subscribe(emit)  # polled often during the search: bound changes show here
 
 
+def _stop_when_told(event) -> None:
+    """HiGHS's interrupt callbacks: stop at once when the run's clock says so (Ctrl-C, SIGTERM, time limit)."""
+    if limits.expired():
+        event.data_in.user_interrupt = True
+
+
+#: Seconds HiGHS gets to answer a signal before the run stops without it (presolve has no callbacks).
+ANSWER_WAIT = 0.5
+
+
+def run(h) -> None:
+    """``h.run()`` polled by the run's clock: HiGHS stops within one callback of a signal or the time limit.
+
+    In the main thread HiGHS runs in a worker thread (it releases the GIL),
+    so that signals are seen at once; if HiGHS does not answer them within
+    :data:`ANSWER_WAIT` s (its presolve polls nothing), the run raises
+    :class:`~opaqueplan.limits.Interrupted` (or :class:`~opaqueplan.limits.TimeUp`
+    after the grace period) and leaves the worker to the process's exit.
+    """
+    clock = limits.current()
+    if clock is None:
+        h.run()
+        return
+    for cb in (h.cbMipInterrupt, h.cbSimplexInterrupt, h.cbIpmInterrupt):
+        cb.subscribe(_stop_when_told)
+    if threading.current_thread() is not threading.main_thread():
+        with limits.polled():
+            h.run()
+        return
+    done = threading.Event()
+    failed: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            h.run()
+        except BaseException as exc:  # handed to the caller below
+            failed.append(exc)
+        finally:
+            done.set()
+
+    with limits.polled():
+        threading.Thread(target=work, name="highs", daemon=True).start()
+        told = None
+        while not done.wait(0.05):
+            if not clock.expired():
+                continue
+            told = told or time.monotonic()
+            wait = ANSWER_WAIT if clock.interrupted else 0.5 * limits.grace_period(clock.time_limit or 0.0)
+            if time.monotonic() - told > wait:
+                limits.abandon("highs")
+                if clock.interrupted:
+                    raise limits.Interrupted(clock.signal_name)
+                raise limits.TimeUp()
+    if failed:
+        raise failed[0]
+
+
 class HighsBackend(SolverBackend):
     name = "highs"
     module = "highspy"
@@ -116,7 +175,7 @@ class HighsBackend(SolverBackend):
     def solve(self, milp: MILP, options: SolverOptions) -> SolverResult:
         t0 = time.perf_counter()
         h = self.make(milp, options)
-        h.run()
+        run(h)
         elapsed = time.perf_counter() - t0
         raw = h.getModelStatus().name
         info = h.getInfo()
@@ -210,7 +269,7 @@ def relax(milp: MILP, time_limit: float | None = None, params: dict | None = Non
 
     relaxed = dataclasses.replace(milp, integrality=np.zeros_like(milp.integrality))
     h = HighsBackend().make(relaxed, SolverOptions(time_limit=time_limit, params={"highs": params or {}}))
-    h.run()
+    run(h)
     raw = h.getModelStatus().name
     if raw != "kOptimal":
         return raw, None, None

@@ -55,10 +55,12 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
+from ... import limits
 from ...plan import SolveStats
 from ...problem import Problem
 from ...solvers import SolverOptions, get_backend
@@ -75,26 +77,49 @@ from .twins import PAIR_FACTOR, PAIR_MAX_ARCS, TWIN_MODELS
 _lp_guided = guide  # its former name
 
 
-def _warm_start(problem: Problem, model: ILPModel, options: SolveOptions) -> tuple[np.ndarray | None, str, bool]:
-    """A MIP start from the ``search`` engine when it is available (it is exact and usually quick).
-
-    The flag says whether the start is a proven optimum (search finished within its limit).
-    """
+def _search_plan(problem: Problem, options: SolveOptions) -> tuple[EngineResult | None, str]:
+    """The ``search`` engine's plan, the MIP start (it is exact and usually quick), and a note."""
     from .. import ENGINES, get_engine  # the registry imports this package: look it up at run time
 
     if "search" not in ENGINES:
-        return None, "no warm start (engine search not available)", False
+        return None, "no warm start (engine search not available)"
     try:
         limit = options.time_limit / 4 if options.time_limit else None
         res = get_engine("search").solve(problem, SolveOptions(time_limit=limit, seed=options.seed))
     except Exception as exc:  # a failed heuristic must never stop the exact solve
-        return None, f"no warm start (search: {type(exc).__name__})", False
+        return None, f"no warm start (search: {type(exc).__name__})"
     if res.paths is None:
-        return None, f"no warm start (search: {res.status})", False
-    x = encode(problem, model, list(res.paths), res.twins)
-    if x is None:
-        return None, "no warm start (search plan does not fit the model)", False
-    return x, "warm start from search", res.status == "optimal"
+        return None, f"no warm start (search: {res.status})"
+    return res, "warm start from search"
+
+
+def _warm_start(problem: Problem, model: ILPModel, found: EngineResult | None) -> tuple[np.ndarray | None, bool]:
+    """The search plan as a start vector of ``model``, and whether it is a proven optimum."""
+    if found is None:
+        return None, False
+    x = encode(problem, model, list(found.paths or ()), found.twins)
+    return x, x is not None and found.status == "optimal"
+
+
+def _stopped_in_build(found: EngineResult, notes: list[str], t0: float, name: str) -> EngineResult:
+    """The search plan when the build is cut short by the clock (time limit or signal)."""
+    stats = dataclasses.replace(
+        found.stats, engine=name, raw_status="stopped while building the model",
+        build_time=time.perf_counter() - t0, bound=None, gap=None,
+        notes=(*notes, "the plan is the warm start from search: the model was not finished in time"),
+    )
+    status = "optimal" if found.status == "optimal" else "feasible"
+    return dataclasses.replace(found, status=status, stats=stats)
+
+
+def _solve_or_start(backend, start: np.ndarray | None, incumbent: float | None, solve) -> SolverResult:
+    """``solve()``; if the clock stops a solver that does not answer (HiGHS's presolve), the start is the plan."""
+    try:
+        return solve()
+    except (limits.TimeUp, limits.Interrupted):
+        if start is None:
+            raise
+        return SolverResult(FEASIBLE, "stopped by the clock", start, incumbent, None, None, 0.0)
 
 
 class CompactILP:
@@ -113,8 +138,16 @@ class CompactILP:
         def remaining() -> float:  # of the time limit, for the next step (the whole solve keeps to it)
             return max(options.time_limit - (time.perf_counter() - t0), 0.1)
 
+        if self.warm_start:
+            report_phase(options, "ilp: a warm start from the search engine")
+        found, search_note = _search_plan(problem, options) if self.warm_start else (None, "")
         report_phase(options, f"ilp: building the model for h = {problem.horizon}")
-        model = formulate(problem)
+        try:
+            model = formulate(problem)
+        except (limits.TimeUp, limits.Interrupted):
+            if found is None:
+                raise
+            return _stopped_in_build(found, [search_note], t0, self.name)
         build_time = time.perf_counter() - t0
         notes = [f"twin model {problem.robots[j]}: {k}" for j, k in model.twin_models.items()]
         backend = get_backend(options.solver)
@@ -124,11 +157,10 @@ class CompactILP:
                                n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
                                notes=tuple(notes))
             return EngineResult("infeasible", problem.horizon, None, {}, None, stats, (model.infeasible_reason,))
-        start, proven = None, False
+        start, proven = _warm_start(problem, model, found)
         if self.warm_start:
-            report_phase(options, "ilp: a warm start from the search engine")
-            start, note, proven = _warm_start(problem, model, options)
-            notes.append(note)
+            notes.append(search_note if found is None or start is not None else
+                         "no warm start (search plan does not fit the model)")
         lp_time, lp_bound = 0.0, None
         # The guidance reads HiGHS's LP duals; another backend gets the model as built, so that
         # --solver NAME always means that NAME solves it.
@@ -138,7 +170,10 @@ class CompactILP:
             # it may take most of the time limit. If the solver then stops early, the start is the plan.
             lp_limit = 0.8 * remaining() if options.time_limit is not None else None
             report_phase(options, "ilp: LP guidance (the LP relaxation and reduced-cost fixing)")
-            model, start, lp_bound, note = guide(problem, model, start, lp_limit)
+            try:
+                model, start, lp_bound, note = guide(problem, model, start, lp_limit)
+            except (limits.TimeUp, limits.Interrupted):  # stopped while rebuilding: the start is the plan
+                note = "LP guidance stopped by the clock"
             lp_time = time.perf_counter() - t1
             notes.append(note)
         milp = model.milp
@@ -152,12 +187,12 @@ class CompactILP:
         else:
             highs = {**HIGHS_PARAMS, **(HIGHS_PROVE_ONLY if proven else {})}
             report_phase(options, f"ilp: {backend.name} solves {milp.n_cols} variables, {milp.n_rows} rows")
-            res = backend.solve(
+            res = _solve_or_start(backend, start, incumbent, lambda: backend.solve(
                 milp,
                 SolverOptions(None if options.time_limit is None else remaining(), options.threads,
                               options.mip_gap, options.seed, options.verbose, mip_start=start,
                               progress=options.progress, params={"highs": highs}),
-            )
+            ))
         x, status, objective, bound, gap = res.x, res.status, res.objective, res.bound, res.gap
         if lp_bound is not None and (bound is None or lp_bound > bound):
             bound = lp_bound

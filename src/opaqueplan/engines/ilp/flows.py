@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ... import limits
 from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
 from .model import MERGED, Assembly, Flow
@@ -54,6 +55,7 @@ def add_flow(
         add_state_flow(b, fl, moves, layers, problem, asm.bits, len(asm.tracked), upper, integer_name)
     else:
         for s in range(1, asm.h2 + 1):
+            limits.check()
             a, c, t = layer_arcs(moves, s, layers[s - 1], layers[s])
             cost = pad(problem.weights, 0.0)[t] if fl.real else 0.0
             cols = b.add_cols(

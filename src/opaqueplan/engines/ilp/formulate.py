@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import limits
 from ...errors import EngineError
 from ...milp import MILP
 from ...problem import Problem
@@ -67,11 +68,17 @@ def formulate(
     asm = _assembly(problem, no_final, visit_groups(problem, covers, visit_states))
     if trivially_false:
         asm.fail("the task is the constant false")
+    limits.check()  # the build gives up once the run's time is spent or a signal came
     add_merged_flow(asm)
+    limits.check()
     add_named_flows(asm)
+    limits.check()
     add_secret_robots(asm, twin_model, pair_keep or {}, same)
+    limits.check()
     add_capacity_rows(asm)
+    limits.check()
     add_task_rows(asm, covers, rest)
+    limits.check()
     return _finish(asm, {"twin_model": twin_model, "visit_states": visit_states})
 
 

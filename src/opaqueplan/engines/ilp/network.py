@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ... import limits
 from ...problem import Problem
 
 
@@ -76,11 +77,13 @@ def sweep(moves: Moves, start: np.ndarray, allowed: np.ndarray, final_ok: np.nda
     """Boolean node masks per layer: forward-reachable and able to reach an admissible final cell."""
     fwd = [start.astype(bool)]
     for s in range(1, h2 + 1):
+        limits.check()
         nxt = (moves.step_matrix(s).T @ fwd[-1].astype(float)) > 0
         fwd.append(nxt & allowed)
     keep = [None] * (h2 + 1)
     keep[h2] = fwd[h2] & final_ok
     for s in range(h2, 0, -1):
+        limits.check()
         keep[s - 1] = fwd[s - 1] & ((moves.step_matrix(s) @ keep[s].astype(float)) > 0)
     return keep  # type: ignore[return-value]
 
@@ -116,6 +119,7 @@ def pair_sweep(
     row_ok = sp.diags(allowed.astype(float))
     fwd = [as_bool(P0)]
     for s in range(1, h2 + 1):
+        limits.check()
         P = fwd[-1]
         if s % 2 == 1:
             U = moves.step_matrix(s)
@@ -129,6 +133,7 @@ def pair_sweep(
     keep[h2] = as_bool(diagonal if same_final else last - diagonal)
     arcs = [0.0] * (h2 + 1)
     for s in range(h2, 0, -1):
+        limits.check()
         Q = keep[s]
         if s % 2 == 1:
             U = moves.step_matrix(s)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ... import limits
 from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
 from .flows import add_conservation, add_flow
@@ -95,6 +96,7 @@ def add_pair_flow(
     first = pairs[0].tocoo()
     reach = np.unique(first.row.astype(np.int64) * n + first.col) * k  # (pair, state) keys: nothing visited yet
     for s in range(1, len(pairs)):
+        limits.check()
         pa, pb, na, nb, t_r, t_t = pair_layer_arcs(moves, pairs[s - 1], pairs[s], s)
         if keep is not None:
             sel = keep[s - 1]

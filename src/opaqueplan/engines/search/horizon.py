@@ -108,11 +108,14 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         return EngineResult("infeasible", h_used, None, {}, None, stats, reasons)
     cost, hb, entries, tabs = best
     paths, twins = solver.plan(hb, entries, tabs)
+    # Stopped at max_horizon, a larger horizon might cost less: the least cost found, not a proven one.
+    proven = not why.startswith("stopped at max_horizon")
     stats = SolveStats(
-        engine=name, build_time=build, solve_time=time.perf_counter() - t0 - build, bound=max(bound, 0.0),
+        engine=name, build_time=build, solve_time=time.perf_counter() - t0 - build,
+        bound=cost if proven else min(max(bound, 0.0), cost), gap=0.0 if proven else None,
         states=solver.n_states(), notes=(f"horizon auto: h = {hb} (scanned 1..{h}; {why})",),
     )
-    return EngineResult("optimal", hb, paths, twins, cost, stats)
+    return EngineResult("optimal" if proven else "feasible", hb, paths, twins, cost, stats)
 
 
 def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> EngineResult:
@@ -133,7 +136,9 @@ def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> En
         if probe.paths is None:
             return probe
         res = engine.solve(problem.replace(horizon=probe.horizon), options)
-        return _noted(res, f"horizon auto: h = {probe.horizon} chosen by the search engine")
+        if probe.status != "optimal" and res.status == "optimal":  # optimal at that h, not over all of them
+            res = dataclasses.replace(res, status="feasible")
+        return _noted(res, f"horizon auto: h = {probe.horizon} chosen by the search engine ({probe.stats.notes[-1]})")
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
     best: tuple[float, EngineResult] | None = None
     same = 0
@@ -157,7 +162,10 @@ def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> En
         stats = last.stats if last is not None else SolveStats(engine=engine.name)
         return EngineResult("infeasible", limit, None, {}, None, stats, last.reasons if last is not None else ())
     note = f"horizon auto: h = {best[1].horizon}; the scan stopped when the cost stayed the same for two horizons"
-    return _noted(best[1], note)
+    res = best[1]
+    if res.status == "optimal":  # a heuristic stop: a larger horizon might still cost less
+        res = dataclasses.replace(res, status="feasible")
+    return _noted(res, note + " (not a proof that no larger horizon costs less)")
 
 
 def _noted(res: EngineResult, note: str) -> EngineResult:

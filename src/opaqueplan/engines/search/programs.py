@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import limits
 from .model import Model
 
 #: Above this many codes (slots x cells x twin cells) a pair index uses sorted arrays, not a dense map.
@@ -373,6 +374,7 @@ class RobotDP:
 
     def advance(self, layers: int) -> None:
         while self.layer < layers:
+            limits.check()  # a sub-step is short: the run's clock (time limit, signals) is honoured here
             self.step()
 
     @property

@@ -1,0 +1,147 @@
+"""How big each engine's work on a problem would be, checked before anything big is allocated.
+
+Each estimate is an upper estimate in bytes, calibrated on the benchmark
+instances (see docs/semantics.md, "Limits"):
+
+* ``search``: about 3 bytes per state of :func:`search_states` (the
+  horizon-aware count of (cell, twin cell, visit atoms) states) plus the
+  interpreter's 60 MB;
+* ``ilp``: about 300 bytes per column of :func:`ilp_columns` (time-expanded
+  arcs of every flow; 3 to 5 times the columns the model really has), the
+  model being built and HiGHS's copy of it;
+* ``paper-ilp``: about 400 bytes per column of ILP (10), whose
+  4kh(n + m) + 2k columns are known exactly.
+
+:func:`check_size` refuses a run whose estimate is over the memory limit
+(``--memory-limit``, by default :func:`default_memory_limit`: half the
+machine's memory) with a :class:`~opaqueplan.errors.LimitError` naming the
+size, the estimate and what to change. ``engine: auto`` takes ``search``
+when its estimate fits (it is exact and needs no solver), else ``ilp``.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> p = paper_problem(secret=("r1",))
+>>> paper_ilp_columns(p)
+2052
+>>> estimate(p, "search") < estimate(p, "ilp") < 2**30
+True
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import LimitError, ScenarioError
+from ..problem import Problem
+from ..spec import atoms
+
+BASE = 60 * 2**20  # the interpreter with numpy, scipy and the model's code
+PER_STATE = 3
+PER_ILP_COLUMN = 300
+PER_PAPER_COLUMN = 400
+#: ``horizon: auto`` is scanned up to this horizon when a scenario gives no ``max_horizon``.
+SCAN_HORIZON = 64
+
+
+def default_memory_limit() -> int:
+    """Half the machine's physical memory (a fair share on a shared machine); 4 GiB if unknown."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+    except (ValueError, OSError, AttributeError):
+        return 4 * 2**30
+
+
+def _horizon(problem: Problem) -> int:
+    return problem.horizon or problem.max_horizon or SCAN_HORIZON
+
+
+def _reach(problem: Problem, h: int) -> float:
+    """The share of cells a robot can reach in h moves: a diamond of 2h^2 + 2h + 1 cells on a grid."""
+    n = problem.net.n_places
+    return min(1.0, (2 * h * h + 2 * h + 1) / max(n, 1))
+
+
+def search_states(problem: Problem) -> int:
+    """The states the search engine would touch, at most: its state estimate, cut to the cells in reach."""
+    from .search.size import estimate_states
+
+    share = _reach(problem, _horizon(problem))
+    return int(estimate_states(problem) * share * share) + problem.net.n_places
+
+
+def ilp_columns(problem: Problem) -> int:
+    """An upper estimate of the compact ILP's columns: 2h layers of waits and moves per flow.
+
+    The non-secret robots share one flow; each secret robot has its own and
+    its twin's; visit states double them.
+    """
+    h = _horizon(problem)
+    net = problem.net
+    arcs = int((net.n_places + net.n_transitions) * _reach(problem, h))
+    flows = (1 if len(problem.secret) < problem.n_robots else 0) + 2 * len(problem.secret)
+    # visit states multiply the nodes by up to 8, but few of them are reachable: twice, measured
+    visits = 2 if any(a.kind == "visit" for a in atoms(problem.task)) else 1
+    return 2 * h * arcs * max(flows, 1) * visits
+
+
+def paper_ilp_columns(problem: Problem) -> int:
+    """The columns of the paper's ILP (10): 4kh(n + m) + 2k, exactly."""
+    k, h, net = problem.n_robots, _horizon(problem), problem.net
+    return 4 * k * h * (net.n_places + net.n_transitions) + 2 * k
+
+
+def estimate(problem: Problem, engine: str) -> int:
+    """Bytes ``engine`` would need for ``problem`` (an upper estimate)."""
+    if engine == "search":
+        return BASE + PER_STATE * search_states(problem)
+    if engine == "paper-ilp":
+        return BASE + PER_PAPER_COLUMN * paper_ilp_columns(problem)
+    return BASE + PER_ILP_COLUMN * ilp_columns(problem)
+
+
+def _size(engine: str, problem: Problem) -> str:
+    if engine == "search":
+        return f"about {search_states(problem):,} states"
+    if engine == "paper-ilp":
+        return f"{paper_ilp_columns(problem):,} columns"
+    return f"about {ilp_columns(problem):,} columns"
+
+
+def gb(n: float) -> str:
+    """``n`` bytes as text: '1.5 GB', '300 MB'."""
+    return f"{n / 2**30:.1f} GB" if n >= 2**30 else f"{n / 2**20:.0f} MB"
+
+
+def fits(problem: Problem, engine: str, memory_limit: int | None = None) -> bool:
+    """Whether ``engine``'s estimate for ``problem`` is within the memory limit."""
+    return estimate(problem, engine) <= (memory_limit or default_memory_limit())
+
+
+def check_size(problem: Problem, engine: str, memory_limit: int | None = None) -> None:
+    """Raise :class:`LimitError` (exit 3) before a run whose estimate is over the memory limit."""
+    limit = memory_limit or default_memory_limit()
+    need = estimate(problem, engine)
+    if need <= limit:
+        return
+    h = _horizon(problem)
+    others = [e for e in ("search", "ilp", "paper-ilp") if e != engine and fits(problem, e, limit)]
+    instead = f", use engine {others[0]} (about {gb(estimate(problem, others[0]))})" if others else ""
+    raise LimitError(
+        f"engine {engine}: {problem.net.n_places:,} cells, horizon {h}: {_size(engine, problem)}, about "
+        f"{gb(need)} of memory, over the limit of {gb(limit)}; give a smaller horizon{instead}, "
+        "or raise --memory-limit"
+    )
+
+
+def parse_memory(text: str | None) -> int | None:
+    """``--memory-limit`` in bytes (``512M``, ``4G``, ``2.5G`` or bytes); None: the default share."""
+    if text is None:
+        return None
+    import re
+
+    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*([KMGT]?)i?B?\s*", text, re.IGNORECASE)
+    if not m or float(m.group(1)) <= 0:
+        raise ScenarioError(f"--memory-limit: must be a size such as 512M or 4G, got {text[:40]!r}")
+    scale = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}[m.group(2).upper()]
+    return int(float(m.group(1)) * scale)

@@ -1,0 +1,95 @@
+"""The one boundary where everything a command raises becomes an exit status and one line.
+
+=====  =========================================================================
+0      a plan (or a plan that verifies)
+1      provably no plan, or ``verify`` rejects the plan
+2      invalid input or output: a file, key or option, named in the message
+3      a limit stopped the run without a plan: time, memory, nesting depth
+4      an engine's plan fails the verifier (a bug; the plan is never shown)
+130    interrupted by Ctrl-C (SIGINT) or SIGTERM; the best verified plan so far,
+       if any, was printed and written, marked ``interrupted``
+=====  =========================================================================
+
+:class:`Boundary` is the command group of the ``opaqueplan`` app: it starts
+the run's clock (:mod:`opaqueplan.limits`) with signal handling, runs the
+command, and turns :class:`~opaqueplan.errors.OpaqueplanError`,
+``MemoryError``, ``RecursionError``, ``OSError``, Ctrl-C and the time limit
+into one line on stderr and the status above, never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from typer.core import TyperGroup
+
+from . import limits
+from .errors import OpaqueplanError
+from .files import shorten
+
+INTERRUPTED = 130
+
+
+def _line(text: str) -> str:
+    first = text.splitlines()[0] if text else ""
+    return first if len(first) <= 1000 else first[:980] + "..."
+
+
+def fail(message: str, code: int) -> typer.Exit:
+    """Print ``error: message`` (one line) on stderr; the exception to raise for exit status ``code``."""
+    print(f"error: {_line(message)}", file=sys.stderr)
+    return typer.Exit(code)
+
+
+def explain(exc: BaseException) -> tuple[str, int]:
+    """The one-line message and exit status for an exception that ends a command."""
+    clock = limits.current()
+    if isinstance(exc, KeyboardInterrupt):  # Interrupted is one
+        name = (clock.signal_name if clock is not None else None) or "SIGINT"
+        return f"interrupted ({name}) before a plan was found", INTERRUPTED
+    if isinstance(exc, limits.TimeUp):
+        spent = f"{clock.time_limit:g} s " if clock is not None and clock.time_limit else ""
+        return f"the time limit {spent}was spent before a plan was found", 3
+    if isinstance(exc, OpaqueplanError):
+        return str(exc) or type(exc).__name__, exc.exit_code
+    if isinstance(exc, MemoryError):
+        return (
+            "out of memory: the problem is too large for this machine; try a smaller horizon, "
+            "another engine or a lower --memory-limit to be stopped before allocating",
+            3,
+        )
+    if isinstance(exc, RecursionError):
+        return "the input is nested too deeply to be processed", 3
+    if isinstance(exc, OSError):
+        where = f" {shorten(str(exc.filename))}" if exc.filename else ""
+        return f"cannot read or write{where}: {exc.strerror or exc}", 2
+    raise exc
+
+
+class Boundary(TyperGroup):
+    """The app's command group: one clock per run, and every failure one line and an exit status."""
+
+    def invoke(self, ctx):
+        with limits.run(signals=True):
+            try:
+                return super().invoke(ctx)
+            except (OpaqueplanError, limits.TimeUp, KeyboardInterrupt, MemoryError, RecursionError, OSError) as exc:
+                message, code = explain(exc)
+                raise fail(message, code) from None
+
+
+def finish(code: int | str | None) -> None:
+    """Exit with ``code``; with ``os._exit`` if a native solver thread was left running.
+
+    Such a thread (HiGHS in a presolve that did not answer a signal) would
+    otherwise be torn down under its own feet at interpreter exit, an abort.
+    The output is flushed first; nothing else is left to do.
+    """
+    if limits.abandoned():
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code if isinstance(code, int) else 1)
+    sys.exit(code)
