@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import typer
-from typer._click import exceptions as click_errors  # typer's own click: its errors are these
 
 from . import limits
 from .engines import ENGINES
@@ -27,30 +26,9 @@ from .exits import INTERRUPTED, Boundary, fail, finish
 from .files import write_text_atomic
 from .solvers import BACKENDS
 
-
-class _OneLineErrors(Boundary):
-    """A bad option or argument is one line on stderr (``error: ...``, exit 2), like every other bad input."""
-
-    def main(self, *args, standalone_mode: bool = True, **kwargs):
-        if not standalone_mode:
-            return super().main(*args, standalone_mode=False, **kwargs)
-        try:
-            code = super().main(*args, standalone_mode=False, **kwargs)
-        except click_errors.NoArgsIsHelpError as exc:  # a bare `opaqueplan`: the help, as before
-            exc.show()
-            sys.exit(exc.exit_code)
-        except click_errors.ClickException as exc:
-            print(f"error: {exc.format_message().replace('Value error, ', '')}", file=sys.stderr)
-            sys.exit(exc.exit_code)
-        except typer.Abort:
-            print("interrupted", file=sys.stderr)
-            sys.exit(130)
-        sys.exit(code if isinstance(code, int) else 0)
-
-
 # Plain help, as most command-line tools print it: flags without a type, choices listed.
 app = typer.Typer(
-    cls=_OneLineErrors,
+    cls=Boundary,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,

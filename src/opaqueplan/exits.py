@@ -22,6 +22,7 @@ from __future__ import annotations
 import sys
 
 import typer
+from typer._click import exceptions as click_errors  # typer's own click: its errors are these
 from typer.core import TyperGroup
 
 from . import limits
@@ -68,7 +69,26 @@ def explain(exc: BaseException) -> tuple[str, int]:
 
 
 class Boundary(TyperGroup):
-    """The app's command group: one clock per run, and every failure one line and an exit status."""
+    """The app's command group: one clock per run, and every failure one line and an exit status.
+
+    A bad option or argument is one line on stderr too (``error: ...``, exit 2).
+    """
+
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            code = super().main(*args, standalone_mode=False, **kwargs)
+        except click_errors.NoArgsIsHelpError as exc:  # a bare `opaqueplan`: the help, as before
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click_errors.ClickException as exc:
+            print(f"error: {exc.format_message().replace('Value error, ', '')}", file=sys.stderr)
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            print("interrupted", file=sys.stderr)
+            sys.exit(130)
+        sys.exit(code if isinstance(code, int) else 0)
 
     def invoke(self, ctx):
         with limits.run(signals=True):
