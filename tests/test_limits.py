@@ -167,7 +167,7 @@ def test_sigint_and_sigterm_stop_a_real_process(tmp_path):
     out = tmp_path / "plan.json"
     for sig, name in ((signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")):
         p = subprocess.Popen(
-            [sys.executable, "-m", "opaqueplan.cli", "solve", str(sc), "-e", "search", "--json", str(out)],
+            [sys.executable, "-m", "opaqueplan.cli", "solve", str(sc), "-e", "search", "-q", "--json", str(out)],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
