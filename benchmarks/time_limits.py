@@ -74,10 +74,12 @@ def cli() -> list[str]:
     return [sys.executable, "-m", "opaqueplan.cli"]
 
 
-def overshoot(limits: list[float]) -> None:
+def overshoot(limits: list[float], only: list[str] | None = None) -> None:
     print("| instance | engine | limit s | wall s | overshoot s | within max(2 s, 10 %) | exit | status |")
     print("|---|---|---:|---:|---:|---|---:|---|")
     for path in scenarios():
+        if only and not any(o in path.stem for o in only):
+            continue
         for engine in ("ilp", "paper-ilp"):
             for limit in limits:
                 out = OUT / "plan.json"
@@ -135,9 +137,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("what", choices=("overshoot", "ctrl-c"))
     ap.add_argument("--limits", type=float, nargs="+", default=[5.0, 20.0, 60.0])
+    ap.add_argument("--only", nargs="*", default=None, help="instances whose name contains one of these")
     args = ap.parse_args()
     if args.what == "overshoot":
-        overshoot(args.limits)
+        overshoot(args.limits, args.only)
     else:
         ctrl_c()
 
