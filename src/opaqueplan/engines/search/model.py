@@ -70,6 +70,16 @@ class Model:
     def M(self) -> int:  # noqa: N802 - number of visit masks
         return 1 << self.a
 
+    def moves_into(self, cell: int) -> list[tuple[int, float, int]]:
+        """The moves into ``cell`` as (source cell, weight, label id), cached: paths are read back cell by cell."""
+        if cell not in self.into:
+            net = self.problem.net
+            self.into[cell] = [
+                (int(net.src[t]), float(self.problem.weights[t]), int(net.label_id[t]))
+                for t in np.flatnonzero(net.dst == cell)
+            ]
+        return self.into[cell]
+
 
 def _csr(src: np.ndarray, n: int, *cols: np.ndarray) -> tuple[np.ndarray, ...]:
     """Group arrays by ``src``: returns ``ptr`` (n+1) and the columns sorted by source."""

@@ -311,26 +311,20 @@ class ObserverDP(RobotDP):
         return out
 
     def _predecessor(self, V: np.ndarray, k: int, slot: int, r: int, t: int, mask: int, v: float) -> int:
-        model, M, est = self.m, self.M, self.est
-        net = model.problem.net
-        vb = int(model.vbits[r])
-        pre_masks = [0] if k == 1 else [(mask & ~vb) | s for s in range(vb + 1) if s & vb == s]
-        if r not in model.into:
-            model.into[r] = [
-                (int(net.src[tt]), float(model.problem.weights[tt]), int(net.label_id[tt]))
-                for tt in np.flatnonzero(net.dst == r)
-            ]
+        model, est = self.m, self.est
+        pre_masks = self._pre_masks(k, r, mask)
+        into = model.moves_into(r)
         odd = k % 2 == 1
         options: list[tuple[int, float, list[int]]] = []  # (previous cell, move cost, previous estimates)
         if odd:
             before = est.inv_odd.get(t, [])
             options.append((r, 0.0, before + ([t] if k > 1 else [])))
-            options += [(c, w, before) for c, w, lab in model.into[r] if lab < 0 and not model.forbidden[r]]
+            options += [(c, w, before) for c, w, lab in into if lab < 0 and not model.forbidden[r]]
         else:
             options.append((r, 0.0, [t]))
             options += [
                 (c, w, est.inv_even.get(t * est.L + lab, []))
-                for c, w, lab in model.into[r]
+                for c, w, lab in into
                 if lab >= 0 and not model.forbidden[r]
             ]
         for rc, w, prev in options:
@@ -339,16 +333,9 @@ class ObserverDP(RobotDP):
             if rc != r and self._banned_move(k, rc, r):  # under conflict constraints (constrained.py)
                 continue
             for pe in prev:
-                p = self.index.find(rc * CAP + pe)
-                if p < 0:
-                    continue
-                for pm in pre_masks:
-                    y = p * M + pm
-                    if V[y] >= model.inf:
-                        continue
-                    waited = rc == r and w == 0.0
-                    if (V[y] == v) if waited else (model.dtype(V[y] + model.dtype(w)) == v):
-                        return y
+                y = self._reaching(V, rc * CAP + pe, pre_masks, w, rc == r and w == 0.0, v)
+                if y >= 0:
+                    return y
         raise AssertionError(f"search: no predecessor at sub-step {k}")  # a bug, never expected
 
     # -- twins ---------------------------------------------------------------------------

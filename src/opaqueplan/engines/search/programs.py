@@ -442,22 +442,34 @@ class RobotDP:
             out.append((real, [t for _, t in cells[i]] if self.paired else None))
         return out
 
+    def _pre_masks(self, k: int, r: int, mask: int) -> list[int]:
+        """The visit masks before sub-step k that give ``mask`` once cell r's atoms are added."""
+        vb = int(self.m.vbits[r])
+        return [0] if k == 1 else [(mask & ~vb) | s for s in range(vb + 1) if s & vb == s]
+
+    def _reaching(self, V: np.ndarray, code: int, pre_masks: list[int], w: float, waited: bool, v: float) -> int:
+        """The state of pair ``code`` and a mask in ``pre_masks`` whose cost plus the move's ``w``
+        (nothing if it ``waited``) is exactly v; -1 if there is none."""
+        p = self.index.find(code)
+        if p < 0:
+            return -1
+        model = self.m
+        for pm in pre_masks:
+            y = p * self.M + pm
+            if V[y] >= model.inf:
+                continue
+            if (V[y] == v) if waited else (model.dtype(V[y] + model.dtype(w)) == v):
+                return y
+        return -1
+
     def _predecessor(self, V: np.ndarray, k: int, slot: int, r: int, t: int, mask: int, v: float) -> int:
         """A state at layer k-1 from which sub-step k reaches (r, t, mask) at cost exactly v."""
-        model, M, n = self.m, self.M, self.m.n
+        model, n = self.m, self.m.n
         kind = "u" if k % 2 == 1 else "o"
-        net = model.problem.net
-        vb = int(model.vbits[r])
-        # masks before the step: those that give `mask` once r's atoms are added
-        pre_masks = [0] if k == 1 else [(mask & ~vb) | s for s in range(vb + 1) if s & vb == s]
-
-        into = model.into
+        pre_masks = self._pre_masks(k, r, mask)
 
         def moves_into(c: int) -> list[tuple[int, float, int]]:
-            if c not in into:
-                into[c] = [(int(net.src[tt]), float(model.problem.weights[tt]), int(net.label_id[tt]))
-                           for tt in np.flatnonzero(net.dst == c)]
-            return [(c, 0.0, -2)] + [mv for mv in into[c] if (mv[2] < 0) == (kind == "u")]  # wait first
+            return [(c, 0.0, -2)] + [mv for mv in model.moves_into(c) if (mv[2] < 0) == (kind == "u")]  # wait first
 
         base = slot * self.index.stride
         rpre = moves_into(r)
@@ -470,13 +482,7 @@ class RobotDP:
             for tc, _, tl in tpre:
                 if self.paired and kind == "o" and rl != tl:
                     continue
-                p = self.index.find(base + (rc * n + tc if self.paired else rc))
-                if p < 0:
-                    continue
-                for pm in pre_masks:
-                    y = p * M + pm
-                    if V[y] >= model.inf:
-                        continue
-                    if (V[y] == v) if rl == -2 else (model.dtype(V[y] + model.dtype(w)) == v):
-                        return y
+                y = self._reaching(V, base + (rc * n + tc if self.paired else rc), pre_masks, w, rl == -2, v)
+                if y >= 0:
+                    return y
         raise AssertionError(f"search: no predecessor at sub-step {k}")  # a bug, never expected
