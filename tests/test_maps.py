@@ -297,3 +297,15 @@ def test_showcase_scenarios_solve_and_their_saved_plans_verify(name, cells, cost
     saved = Plan.load(root / "plans" / f"{name}.json", p)
     report = verify(p.replace(horizon=saved.horizon), saved)
     assert report.ok and report.cost == cost
+
+
+def test_metric_point_is_checked_like_a_rect(tmp_path):
+    _pgm(tmp_path, [[254] * 4 for _ in range(4)])
+    _yaml(tmp_path)
+    wrong = r"regions.A\[0\].point: point must be \[x, y\] in metres, got \[1.0, 2.0, 3.0\]"
+    with pytest.raises(ScenarioError, match=wrong):
+        loads("workspace: {ros_map: m.yaml}\nrobots: {r1: s1}\nhorizon: 1\nregions: {A: [{point: [1, 2, 3]}]}\n",
+              base=tmp_path)
+    with pytest.raises(ScenarioError, match=r"regions.A\[0\].point: a metric 'point' needs .* \(ros_map\)"):
+        loads("workspace: {grid: {rows: 2, cols: 2}}\nrobots: {r1: s1}\nregions: {A: [{point: [0, 0]}]}\n"
+              "horizon: 1\n")

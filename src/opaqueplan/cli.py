@@ -123,12 +123,6 @@ def _console(stderr: bool = False):
     return Console(stderr=stderr, highlight=False, soft_wrap=True)
 
 
-def _fail(exc: OpaqueplanError) -> None:
-    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    print(f"error: {msg}", file=sys.stderr)
-    raise typer.Exit(exc.exit_code)
-
-
 def _parse_horizon(text: str | None) -> int | None | str:
     """None: keep the scenario's; 'auto'; or a positive int."""
     if text is None:
@@ -247,12 +241,9 @@ def solve(scenario: ScenarioArg, args: SolveArgs) -> None:
     """Find paths of least total cost that fulfil the task and hide the secret robots."""
     from .scenario import load
 
-    try:
-        limits.set_time_limit(limits.check_time_limit(args.time_limit))  # the clock started before any reading
-        problem = load(scenario)
-        _solve_and_show(problem, args, (scenario,))
-    except OpaqueplanError as exc:
-        _fail(exc)
+    limits.set_time_limit(limits.check_time_limit(args.time_limit))  # the clock started before any reading
+    problem = load(scenario)
+    _solve_and_show(problem, args, (scenario,))
 
 
 @app.command()
@@ -266,11 +257,8 @@ def verify(
     from .scenario import load
     from .verify import verify as run_verify
 
-    try:
-        problem = load(scenario)
-        plan = Plan.load(plan_file, problem)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    problem = load(scenario)
+    plan = Plan.load(plan_file, problem)
     report = run_verify(problem, plan)
     note = None
     if report.ok and plan.status == "optimal":
@@ -309,20 +297,17 @@ def example(
     from .examples import EXAMPLES, example_yaml
     from .scenario import loads
 
-    try:
-        limits.set_time_limit(limits.check_time_limit(args.time_limit))
-        if name not in EXAMPLES:
-            raise ScenarioError(f"example: unknown example {name!r} (known: {', '.join(EXAMPLES)})")
-        text = example_yaml(name)
-        if show:
-            print(text, end="")
-            return
-        problem = loads(text, source=f"example {name}")
-        if not args.quiet:
-            _console().print(f"{name}: {EXAMPLES[name][0]}", markup=False)
-        _solve_and_show(problem, args, ())
-    except OpaqueplanError as exc:
-        _fail(exc)
+    limits.set_time_limit(limits.check_time_limit(args.time_limit))
+    if name not in EXAMPLES:
+        raise ScenarioError(f"example: unknown example {name!r} (known: {', '.join(EXAMPLES)})")
+    text = example_yaml(name)
+    if show:
+        print(text, end="")
+        return
+    problem = loads(text, source=f"example {name}")
+    if not args.quiet:
+        _console().print(f"{name}: {EXAMPLES[name][0]}", markup=False)
+    _solve_and_show(problem, args, ())
 
 
 @app.command()
@@ -347,44 +332,41 @@ def export(
     """Write the labeled Petri net (PNML), an engine's MILP (MPS/LP) or a plan's waypoints for other tools."""
     from .scenario import load
 
-    try:
-        if output is None and pnml is None and waypoints is None:
-            raise ScenarioError(
-                "export: give --model model.mps|model.lp, --pnml net.pnml and/or --waypoints FILE.csv|FILE.yaml"
-            )
-        problem = load(scenario)
-        for opt, path in (("--model", output), ("--pnml", pnml), ("--waypoints", waypoints)):
-            check_output(path, opt, force, (scenario, *((plan_file,) if plan_file else ())))
-        if waypoints is not None:
-            _export_waypoints(scenario, problem, plan_file, waypoints, step_seconds)
-        if pnml is not None:
-            from .pnml import to_pnml
+    if output is None and pnml is None and waypoints is None:
+        raise ScenarioError(
+            "export: give --model model.mps|model.lp, --pnml net.pnml and/or --waypoints FILE.csv|FILE.yaml"
+        )
+    problem = load(scenario)
+    for opt, path in (("--model", output), ("--pnml", pnml), ("--waypoints", waypoints)):
+        check_output(path, opt, force, (scenario, *((plan_file,) if plan_file else ())))
+    if waypoints is not None:
+        _export_waypoints(scenario, problem, plan_file, waypoints, step_seconds)
+    if pnml is not None:
+        from .pnml import to_pnml
 
-            write_text_atomic(pnml, to_pnml(problem.net, problem))
-            print(f"net written to {pnml}")
-        if output is not None:
-            if output.suffix.lower() not in (".mps", ".lp"):
-                raise ScenarioError(f"--model: {str(output)!r} must end in .mps or .lp")
-            h = _parse_horizon(horizon)
-            if isinstance(h, int):
-                problem = problem.replace(horizon=h)
-            if problem.horizon is None:
-                raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
-            from importlib import import_module
+        write_text_atomic(pnml, to_pnml(problem.net, problem))
+        print(f"net written to {pnml}")
+    if output is not None:
+        if output.suffix.lower() not in (".mps", ".lp"):
+            raise ScenarioError(f"--model: {str(output)!r} must end in .mps or .lp")
+        h = _parse_horizon(horizon)
+        if isinstance(h, int):
+            problem = problem.replace(horizon=h)
+        if problem.horizon is None:
+            raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
+        from importlib import import_module
 
-            from .api import pick_engine
-            from .solvers.highs import HighsBackend
+        from .api import pick_engine
+        from .solvers.highs import HighsBackend
 
-            if engine == "auto":
-                chosen = pick_engine(problem, "auto")
-                # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
-                engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
-                print(f"engine auto: writing the {engine} model")
-            milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
-            HighsBackend().write(milp, str(output), name=problem.name)
-            print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
-    except OpaqueplanError as exc:
-        _fail(exc)
+        if engine == "auto":
+            chosen = pick_engine(problem, "auto")
+            # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
+            engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
+            print(f"engine auto: writing the {engine} model")
+        milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
+        HighsBackend().write(milp, str(output), name=problem.name)
+        print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
 
 
 def _export_waypoints(scenario: Path, problem, plan_file: Path | None, out: Path, step_seconds: float) -> None:
@@ -414,10 +396,7 @@ def net(
     """Describe the labeled Petri net: places, transitions, label sets T(e) and T_u."""
     from .scenario import load
 
-    try:
-        problem = load(scenario)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    problem = load(scenario)
     lpn = problem.net
     print(f"{lpn.n_places} places, {lpn.n_transitions} transitions, labels {{{', '.join(lpn.alphabet)}}}")
     for label in lpn.alphabet:
@@ -454,21 +433,18 @@ def plot(
     from .plot import check_format, save_plot
     from .scenario import load
 
-    try:
-        check_format(output, "--output")
-        inputs = (scenario,) + ((plan_file,) if plan_file is not None else ())
-        check_output(output, "--output", force, inputs)
-        if plan_file is None:
-            problem, plan = load(scenario), None
-        else:
-            problem, plan = _load_plan(scenario, plan_file)
-        _fonts_notice()
-        save_plot(problem, plan, output, title=title)
-        print(f"picture written to {output}")
-        if plan is not None and not plan.report.ok:
-            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    check_format(output, "--output")
+    inputs = (scenario,) + ((plan_file,) if plan_file is not None else ())
+    check_output(output, "--output", force, inputs)
+    if plan_file is None:
+        problem, plan = load(scenario), None
+    else:
+        problem, plan = _load_plan(scenario, plan_file)
+    _fonts_notice()
+    save_plot(problem, plan, output, title=title)
+    print(f"picture written to {output}")
+    if plan is not None and not plan.report.ok:
+        print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
 
 
 @app.command()
@@ -482,20 +458,17 @@ def animate(
     """An animated GIF: robots moving sub-step by sub-step, the intruder's estimate evolving."""
     from .plot import check_format
 
-    try:
-        check_format(output, "--output", (".gif",))
-        check_output(output, "--output", force, (scenario, plan_file))
-        problem, plan = _load_plan(scenario, plan_file)
-        from .animate import save_animation
+    check_format(output, "--output", (".gif",))
+    check_output(output, "--output", force, (scenario, plan_file))
+    problem, plan = _load_plan(scenario, plan_file)
+    from .animate import save_animation
 
-        _fonts_notice()
+    _fonts_notice()
 
-        n = save_animation(problem, plan, output, fps=fps)
-        print(f"animation written to {output} ({n} frames)")
-        if not plan.report.ok:
-            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    n = save_animation(problem, plan, output, fps=fps)
+    print(f"animation written to {output} ({n} frames)")
+    if not plan.report.ok:
+        print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
 
 
 @app.command()
@@ -522,8 +495,6 @@ def sweep(
         if output.exists() and output.resolve() == sweep_file.resolve():
             raise ScenarioError(f"--output: {str(output)!r} is the sweep file; choose another output")
         records = run_sweep(sweep_file, output, workers=workers, scheduler=scheduler, quiet=quiet)
-    except OpaqueplanError as exc:
-        _fail(exc)
     except KeyboardInterrupt:
         print(f"interrupted: the finished cases are in {output}; the same command resumes", file=sys.stderr)
         raise typer.Exit(130) from None
@@ -547,11 +518,8 @@ def report(
     from .plot import check_format
     from .sweeps.report import write_report
 
-    try:
-        check_format(output / "report.png", "report")  # needs matplotlib: say so before reading anything
-        files = write_report(results, output)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    check_format(output / "report.png", "report")  # needs matplotlib: say so before reading anything
+    files = write_report(results, output)
     if not quiet:
         for path in files:
             print(f"written: {path}")
@@ -567,16 +535,13 @@ def view(
     """An interactive viewer in one offline HTML file: step through the plan, zoom, hover over cells."""
     from .view import check_format, save_view
 
-    try:
-        check_format(output, "--output")
-        check_output(output, "--output", force, (scenario, plan_file))
-        problem, plan = _load_plan(scenario, plan_file)
-        save_view(problem, plan, output)
-        print(f"viewer written to {output} (open it in a browser)")
-        if not plan.report.ok:
-            print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
-    except OpaqueplanError as exc:
-        _fail(exc)
+    check_format(output, "--output")
+    check_output(output, "--output", force, (scenario, plan_file))
+    problem, plan = _load_plan(scenario, plan_file)
+    save_view(problem, plan, output)
+    print(f"viewer written to {output} (open it in a browser)")
+    if not plan.report.ok:
+        print(f"warning: the plan does not verify: {plan.report.errors[0]}", file=sys.stderr)
 
 
 def main() -> None:

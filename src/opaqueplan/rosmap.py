@@ -322,17 +322,23 @@ def read_ros_map(
     return ws
 
 
-def rect_cells(ws: Workspace, rect: Any, key: str) -> list[tuple[int, int]]:
-    """Free cells ``(x, y)`` whose centre lies in the metric rectangle ``[xmin, ymin, xmax, ymax]``."""
+def _metric(ws: Workspace, value: Any, key: str, what: str, form: str) -> MapGeometry:
+    """The workspace's map geometry, once ``value`` is checked to be a metric ``what`` written ``form``."""
     geometry = ws.metadata.get("geometry")
     if not isinstance(geometry, MapGeometry):
-        raise ScenarioError(f"{key}: a metric 'rect' needs a workspace with metric coordinates (ros_map)")
+        raise ScenarioError(f"{key}: a metric '{what}' needs a workspace with metric coordinates (ros_map)")
     if (
-        not isinstance(rect, list)
-        or len(rect) != 4
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rect)
+        not isinstance(value, list)
+        or len(value) != form.count(",") + 1
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     ):
-        raise ScenarioError(f"{key}: rect must be [xmin, ymin, xmax, ymax] in metres, got {shorten(rect)}")
+        raise ScenarioError(f"{key}: {what} must be {form} in metres, got {shorten(value)}")
+    return geometry
+
+
+def rect_cells(ws: Workspace, rect: Any, key: str) -> list[tuple[int, int]]:
+    """Free cells ``(x, y)`` whose centre lies in the metric rectangle ``[xmin, ymin, xmax, ymax]``."""
+    geometry = _metric(ws, rect, key, "rect", "[xmin, ymin, xmax, ymax]")
     x0, y0, x1, y1 = rect
     if x0 > x1 or y0 > y1:
         raise ScenarioError(f"{key}: rect must have xmin <= xmax and ymin <= ymax, got {shorten(rect)}")
@@ -348,15 +354,7 @@ def rect_cells(ws: Workspace, rect: Any, key: str) -> list[tuple[int, int]]:
 
 def point_cell(ws: Workspace, point: Any, key: str) -> tuple[int, int]:
     """The cell ``(x, y)`` containing the metric point ``[x, y]``."""
-    geometry = ws.metadata.get("geometry")
-    if not isinstance(geometry, MapGeometry):
-        raise ScenarioError(f"{key}: a metric 'point' needs a workspace with metric coordinates (ros_map)")
-    if (
-        not isinstance(point, list)
-        or len(point) != 2
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in point)
-    ):
-        raise ScenarioError(f"{key}: point must be [x, y] in metres, got {shorten(point)}")
+    geometry = _metric(ws, point, key, "point", "[x, y]")
     xy = geometry.cell_at(float(point[0]), float(point[1]))
     if xy is None:
         raise ScenarioError(f"{key}: point {shorten(point)} is off the map")
