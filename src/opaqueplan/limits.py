@@ -135,6 +135,10 @@ def polled() -> Iterator[None]:
         yield
     finally:
         clock._polled -= 1
+        if clock.deadline is not None and time.monotonic() >= clock.deadline:
+            # The solver stopped at the limit with what it has: decoding, verifying and writing that
+            # plan get the grace period, as :func:`grace` gives them.
+            clock._grace += 1
 
 
 def _on_signal(signum: int, frame) -> None:
