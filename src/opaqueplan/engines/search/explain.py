@@ -64,11 +64,9 @@ def arrival(model: Model, start: int, *, prune: bool = True, limit: int = 1 << 3
         else:
             nxt |= cur
         if len(src):
-            owner = np.repeat(src, cnt)
             first = np.repeat(ptr[src], cnt)
             rank = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
             nxt[dst[first + rank]] = True
-            del owner
         new = nxt & (out < 0)
         out[new] = k
         stale = stale + 1 if not new.any() and k > 1 else 0
@@ -168,7 +166,7 @@ def explain(
         cost, _ = solver.robot_table(j, h)
         if (cost < model.inf).any():
             continue
-        dp, slot = solver.where[j]
+        dp, _ = solver.where[j]
         name = problem.robots[j]
         cause = secrecy_cause(problem, j, h, limit)
         if cause is not None:
