@@ -223,8 +223,7 @@ def _collision_rows(b: MILPBuilder, problem: Problem, cols: list) -> None:
     real = [cols[j][False] for j in range(problem.n_robots)]
     for i in range(problem.horizon):
         for marking, firing in ((0, 1), (2, 3)):  # (M_u, σ_u), (M_o, σ_o)
-            if "vertex" in kinds:
-                b.add_block([(steps[i][marking], I_n) for steps in real], -np.inf, 1)
+            b.add_block([(steps[i][marking], I_n) for steps in real], -np.inf, 1)  # vertex (always, see above)
             if "swap" in kinds:
                 b.add_block([(steps[i][firing], E) for steps in real], -np.inf, 1)
             if "follow" in kinds:
