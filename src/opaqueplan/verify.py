@@ -303,10 +303,10 @@ def verify(problem: Problem, plan: Plan) -> VerificationReport:
         known, true = (path[0], path[-1]) if problem.hide == "final" else (path[-1], path[0])
         avoid, later = blocked_cells(problem, r.name)
         est = timed_estimate(net, obs, known, problem.hide, avoid, later)
-        estimates[r.name] = _sorted_cells(net, est)
+        secrecy[r.name] = rep = _secrecy_report(problem, r.name, true, est)
+        estimates[r.name] = rep.cells
         word = [o for o in obs if o is not None]
         untimed[r.name] = _sorted_cells(net, untimed_estimate(net, word, known, problem.hide))
-        secrecy[r.name] = rep = _secrecy_report(problem, r.name, true, est)
         errors.extend(rep.failures)
         if r.twins:
             twins = [[ws.index[c] for c in t.path] for t in r.twins]
