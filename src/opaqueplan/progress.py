@@ -70,10 +70,7 @@ class ProgressPrinter:
             self.console.print(f"{at:5.1f} s  {text}", markup=False, highlight=False)
 
     def _phase_event(self, name: str) -> None:
-        self._phase += 1
-        if self._timer is not None:
-            self._timer.cancel()
-            self._timer = None
+        self.close()  # a new phase ends the previous one's pending announcement
         now = self.elapsed()
         if self.after <= 0:
             self._print(name, now)
