@@ -10,8 +10,10 @@ import opaqueplan
 from opaqueplan.engines.search import cbs
 from opaqueplan.errors import InfeasibleError, LimitError
 from opaqueplan.examples import paper_problem
-from opaqueplan.problem import AVOID
+from opaqueplan.observation import ObservationModel
+from opaqueplan.problem import AVOID, Problem
 from opaqueplan.scenario import loads
+from opaqueplan.workspace import Workspace
 
 from .conftest import DATA
 
@@ -88,13 +90,25 @@ def test_engines_without_robot_specific_atoms_refuse():
         opaqueplan.solve(swap("avoid", 4, rows=2), engine="paper-ilp")
 
 
-def test_the_ilps_refuse_swaps_without_vertex_conflicts():
-    from opaqueplan.errors import EngineError
-
-    p = paper_problem(secret=()).replace(collisions=frozenset({"swap"}))
-    for engine in ("ilp", "paper-ilp"):
-        with pytest.raises(EngineError, match="without vertex conflicts need engine search"):
-            opaqueplan.solve(p, engine=engine)
+def test_the_ilps_move_robots_together_where_only_swaps_or_follows_are_conflicts():
+    """Without vertex conflicts two robots on one cell may take one edge, or enter one cell, together."""
+    ws = Workspace.grid(1, 3)
+    obs = ObservationModel("column", frozenset({ws.index["s2"]}))  # the move into s2 is unobservable
+    # both leave s1 for s2 in sub-step 1: not a swap; both enter s2 from either side: a follow only if one leaves it
+    cases = [({"r1": "s1", "r2": "s1"}, {"vertex": False}), ({"r1": "s1", "r2": "s3"}, {"vertex": False}),
+             ({"r1": "s1", "r2": "s3"}, {"vertex": False, "swap": False, "follow": True})]
+    for robots, mode in cases:
+        p = Problem.create(ws, robots=robots, regions={"M": ["s2"], "E": ["s1", "s3"]}, task="final(M) & !visit(E)",
+                           observation=obs, horizon=1, collisions=mode)
+        for engine in ("ilp", "paper-ilp", "search"):
+            plan = opaqueplan.solve(p, engine=engine)
+            assert (plan.status, plan.cost) == ("optimal", 2.0), (robots, mode, engine)
+            assert [r.path[1] for r in plan.robots] == ["s2", "s2"] and plan.report.ok
+    apart = Problem.create(ws, robots={"r1": "s1", "r2": "s3"}, regions={"M": ["s2"], "E": ["s1", "s3"]},
+                           task="final(M) & !visit(E)", observation=obs, horizon=1, collisions="avoid")
+    for engine in ("ilp", "paper-ilp", "search"):
+        with pytest.raises(InfeasibleError):
+            opaqueplan.solve(apart, engine=engine)
 
 
 def test_the_collisions_option_overrides_the_scenario(cli, write):

@@ -441,8 +441,6 @@ def test_engines_match_the_oracle_on_dense_robots(engine):
             continue
         if engine == "paper-ilp" and paper_fragment(problem.task) is None:
             continue
-        if engine != "search" and problem.collisions and "vertex" not in problem.collisions:
-            continue  # the ILPs' rows assume vertex conflicts (they refuse the others alone)
         if not is_plain(problem) and engine not in STRONG_ENGINES:
             continue  # stronger secrecy: checked against the oracle above for the engines that plan it
         expected = oracle(problem)
@@ -455,3 +453,72 @@ def test_engines_match_the_oracle_on_dense_robots(engine):
 def test_the_mapf_generator_covers_both_outcomes():
     results = [oracle(random_mapf_problem(s)) for s in MAPF_SEEDS]
     assert sum(r is None for r in results) >= 10 and sum(r is not None for r in results) >= 40
+
+
+VERTEX_OFF_MODES = ({"vertex": False}, {"vertex": False, "swap": False, "follow": True},
+                    {"vertex": False, "follow": True}, {"follow": True})
+
+
+def random_shared_problem(seed: int) -> Problem:
+    """Robots that may share cells (starts drawn with repetition) under swap or follow rules, with or without vertex.
+
+    Without vertex conflicts several robots may stand in one cell and move
+    along one edge, or into one cell, together; only the forbidden pairs of
+    moves (a -> b with b -> a; into a cell with out of it) are conflicts.
+    """
+    rng = random.Random(50_000 + seed)
+    rows, cols = rng.choice([(1, 2), (1, 3), (2, 2), (1, 4), (2, 3)])
+    ws = Workspace.grid(rows, cols)
+    cells = list(ws.cells)
+    k = rng.choice([2, 2, 3])
+    mode = rng.choice(VERTEX_OFF_MODES)
+    if mode.get("vertex", True):
+        k = min(k, len(cells))
+    apart = mode.get("vertex", True)
+    starts, goals = ([rng.sample(cells, k) if apart else [rng.choice(cells) for _ in range(k)] for _ in range(2)])
+    robots = {f"r{i + 1}": c for i, c in enumerate(starts)}
+    regions = {f"R{i + 1}": rng.sample(cells, rng.randint(1, min(2, len(cells)))) for i in range(3)}
+    regions |= {f"goal_r{i + 1}": [g] for i, g in enumerate(goals)}
+    names = list(regions)
+    if rng.random() < 0.5:  # the paper's fragment, so that paper-ilp takes part
+        task = random_fragment(rng, names[:3])
+    else:
+        parts = [f"final(goal_{r}, r{r[1:]})" for r in rng.sample(list(robots), rng.randint(1, k))]
+        parts += [f"!final({rng.choice(names[:3])})"] if rng.random() < 0.5 else []
+        parts += [f"visit({rng.choice(names[:3])})"] if rng.random() < 0.5 else []
+        task = " & ".join(parts)
+    kind = rng.choice(["column", "row", "cell", "none"])
+    unobs = frozenset(ws.index[c] for c in rng.sample(cells, rng.randint(0, 2)))
+    return Problem.create(
+        ws,
+        robots=robots,
+        regions=regions,
+        task=task,
+        observation=ObservationModel(kind, unobs),
+        secret=tuple(r for r in robots if rng.random() < 0.25),
+        hide=rng.choice(["final", "initial"]),
+        horizon=rng.choice([1, 2, 2, 3]) if k == 2 else rng.choice([1, 2]),
+        collisions=mode,
+        name=f"shared-{seed}",
+    )
+
+
+SHARED_SEEDS = range(150)
+
+
+@pytest.mark.parametrize("engine", sorted(e for e in ENGINES if supports(e, "collisions")))
+def test_engines_match_the_oracle_on_robots_that_share_cells(engine):
+    """Swap and follow rules with and without vertex conflicts, robots moving together where allowed."""
+    checked, shared = 0, 0
+    for seed in SHARED_SEEDS:
+        problem = random_shared_problem(seed)
+        if not supports(engine, "robot_atoms") and problem.robot_atoms:
+            continue
+        if engine == "paper-ilp" and paper_fragment(problem.task) is None:
+            continue
+        expected = oracle(problem)
+        assert engine_cost(problem, engine) == expected, f"seed {seed}: {engine} against {expected} ({problem.task})"
+        checked += 1
+        if "vertex" not in problem.collisions:  # robots sharing a cell make a plan cheaper, or possible
+            shared += oracle(problem.replace(collisions=problem.collisions | {"vertex"})) != expected
+    assert checked >= 40 and shared >= 10

@@ -17,9 +17,10 @@ Per robot j and for its twin (primed), per step i = 1..h: markings
   robots; (8g) the big-M final difference with ``y = [1..n]``, ``H = n``.
 * (7a)-(7c) the task Y ∧ A ∧ U over the real robots' markings.
 * Under ``collisions`` (not in the paper): per sub-step, the real robots'
-  markings sum to at most 1 in each cell (vertex), their firings of the
-  two transitions of an edge to at most 1 (swap), and their firings into
-  or out of a cell to at most 1 (follow). Twins take no part.
+  markings sum to at most 1 in each cell (vertex); no two robots fire the
+  two transitions of an edge (swap), nor one into and one out of a cell
+  (follow): with vertex rows as one sum ``≤ 1``, without them through a
+  binary switch per edge or cell. Twins take no part.
 
 Remark 1 (``hide: initial``) replaces (8e)/(8g) by (10'e)/(10'g): the real
 robot starts at M_0, the twin's start ``M'_o[0]`` becomes n more columns
@@ -202,32 +203,56 @@ def build(problem: Problem) -> MILP:
 
 
 def _collision_rows(b: MILPBuilder, problem: Problem, cols: list) -> None:
-    """Under ``collisions``, rows over the real robots only (twins take no part), per sub-step:
-    vertex ``Σ_j M_j ≤ 1``; swap ``Σ_j (σ_j[a→b] + σ_j[b→a]) ≤ 1`` per edge; follow
-    ``Σ_j (Pre + Post)[c] σ_j ≤ 1`` per cell (a move into c and one out of c never together)."""
+    """Under ``collisions``, rows over the real robots only (twins take no part), per sub-step.
+
+    vertex: ``Σ_j M_j ≤ 1`` per cell. A swap on an edge needs firings of its
+    two transitions, a follow at a cell a firing into it and one out of it,
+    by two robots (one robot fires at most one transition per sub-step).
+    With vertex rows each side is 0 or 1, so the two sides sum to at most 1
+    (swap ``Σ_j (σ_j[a→b] + σ_j[b→a]) ≤ 1``, follow ``Σ_j (Pre + Post)[c] σ_j
+    ≤ 1``). Without them robots may share a cell and fire one transition
+    together, so a binary switch ``y`` per edge (cell) and sub-step picks the
+    side: ``side_1 σ_j ≤ y`` and ``side_2 σ_j ≤ 1 - y`` for every robot j.
+    Follow rows replace swap rows (a swap is a follow).
+    """
     kinds = problem.collisions
     if not kinds or problem.n_robots < 2:
         return
-    if "vertex" not in kinds:
-        # the rows below count a robot once per firing: exact only while no two robots share a cell
-        raise EngineError("engine paper-ilp: swap or follow conflicts without vertex conflicts need engine search")
     net = problem.net
     n, m = net.n_places, net.n_transitions
     I_n = sp.identity(n, format="csr")
-    edge_of = {}
-    for t in range(m):
-        edge_of.setdefault(frozenset((int(net.src[t]), int(net.dst[t]))), []).append(t)
-    rows = [(e, t) for e, ts in enumerate(edge_of.values()) for t in ts]
-    E = sp.csr_matrix((np.ones(len(rows)), ([r for r, _ in rows], [t for _, t in rows])), shape=(len(edge_of), m))
-    touch = (net.Pre + (net.C + net.Pre)).tocsr().astype(float)  # into or out of each cell
     real = [cols[j][False] for j in range(problem.n_robots)]
+    lo, hi = np.minimum(net.src, net.dst), np.maximum(net.src, net.dst)
     for i in range(problem.horizon):
         for marking, firing in ((0, 1), (2, 3)):  # (M_u, σ_u), (M_o, σ_o)
-            b.add_block([(steps[i][marking], I_n) for steps in real], -np.inf, 1)  # vertex (always, see above)
-            if "swap" in kinds:
-                b.add_block([(steps[i][firing], E) for steps in real], -np.inf, 1)
-            if "follow" in kinds:
-                b.add_block([(steps[i][firing], touch) for steps in real], -np.inf, 1)
+            if "vertex" in kinds:
+                b.add_block([(steps[i][marking], I_n) for steps in real], -np.inf, 1)
+            fires = net.observable if firing == 3 else ~net.observable  # the transitions of this sub-step
+            if "follow" in kinds:  # side 1: into the cell, side 2: out of it
+                sides = (net.dst, net.src)
+            elif "swap" in kinds:  # side 1: the edge's transition from its lower cell, side 2: the other
+                sides = (np.where(net.src < net.dst, lo * n + hi, -1), np.where(net.src > net.dst, lo * n + hi, -1))
+            else:
+                continue
+            keys = [np.where(fires, side, -1) for side in sides]
+            both = np.intersect1d(keys[0][keys[0] >= 0], keys[1][keys[1] >= 0])
+            if not len(both):
+                continue
+            mats = [_selector(key, both, m) for key in keys]
+            if "vertex" in kinds:
+                b.add_block([(steps[i][firing], mats[0] + mats[1]) for steps in real], -np.inf, 1)
+                continue
+            y = b.add_cols(len(both), upper=1, kind=AUX, names=[f"switch_{i}_{firing}_{e}" for e in both])
+            eye = sp.identity(len(both), format="csr")
+            for steps in real:
+                b.add_block([(steps[i][firing], mats[0]), (y, -eye)], -np.inf, 0)
+                b.add_block([(steps[i][firing], mats[1]), (y, eye)], -np.inf, 1)
+
+
+def _selector(key: np.ndarray, wanted: np.ndarray, m: int) -> sp.csr_matrix:
+    """``len(wanted) x m``: row r has a 1 at every transition whose key is ``wanted[r]``."""
+    t = np.flatnonzero(np.isin(key, wanted))
+    return sp.csr_matrix((np.ones(len(t)), (np.searchsorted(wanted, key[t]), t)), shape=(len(wanted), m))
 
 
 def decode(problem: Problem, milp: MILP, x: np.ndarray) -> tuple[list[tuple[int, ...]], dict[int, tuple[int, ...]]]:

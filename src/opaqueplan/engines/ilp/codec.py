@@ -161,6 +161,7 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
         final |= {(r, name) for r, cells in problem.regions.items() if p[-1] in cells}
     for col, f in model.indicators:
         x[col] = float(evaluate(f, visited, final))
+    x[model.switch_cols] = model.switches_of(x)
     m = model.milp
     ax = m.A @ x
     if np.any(ax < m.row_lower - 1e-6) or np.any(ax > m.row_upper + 1e-6):

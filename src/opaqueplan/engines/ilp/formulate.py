@@ -28,7 +28,7 @@ from ... import limits
 from ...errors import EngineError
 from ...milp import MILP
 from ...problem import Problem
-from .capacity import add_capacity_rows
+from .capacity import add_capacity_rows, switch_map
 from .codec import index_arcs, twin_columns
 from .flows import add_merged_flow, add_named_flows
 from .model import Assembly, ILPModel
@@ -110,6 +110,7 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
     arc_index = index_arcs(asm.flows)
     milp = asm.b.build()
     twin_cell, twin_trans = twin_columns(asm.flows, milp.n_cols)
+    switch_cols, switch_on = switch_map(asm.switches, milp.n_cols)
     return ILPModel(
         milp=milp,
         twin_cell=twin_cell,
@@ -124,4 +125,6 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         pairs=asm.pairs,
         pair_arcs=asm.pair_arcs,
         options=options,
+        switch_cols=switch_cols,
+        switch_on=switch_on,
     )

@@ -91,6 +91,8 @@ class Assembly:
     pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
     pair_arcs: dict[int, int] = field(default_factory=dict)
     indicators: list[tuple[int, Formula]] = field(default_factory=list)
+    # collision switches (capacity.py): (switch columns, arc columns, the switch of each arc) per block
+    switches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     reason: str | None = None  # why there is provably no plan (the first found)
 
     @property
@@ -131,3 +133,12 @@ class ILPModel:
     # the formulate() arguments that built it (twin_model, visit_states)
     options: dict = field(default_factory=dict)
     named: tuple[int, ...] = ()  # non-secret robots with a flow of their own (named by robot-specific atoms)
+    # collision switches: a binary column per row of switch_on, 1 exactly when an arc of that row carries flow
+    switch_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    switch_on: sp.csr_matrix | None = None
+
+    def switches_of(self, x: np.ndarray) -> np.ndarray:
+        """The switch values that go with the arc values ``x`` (a plan's, for a warm start)."""
+        if self.switch_on is None:
+            return np.zeros(0)
+        return (self.switch_on @ x > 0.5).astype(float)
