@@ -123,7 +123,7 @@ def test_engines_report_their_long_phases():
     assert "ilp: LP guidance (the LP relaxation and reduced-cost fixing)" in ilp or any(
         re.fullmatch(r"ilp: highs solves \d+ variables, \d+ rows", s) for s in ilp)
     assert _phases("paper-ilp", p)[:2] == ["paper-ilp: building ILP (10) for h = 4",
-                                       "paper-ilp: highs solves 2052 variables, 1292 rows"]  # 128 vertex rows, 84 swap rows
+                                       "paper-ilp: highs solves 2052 variables, 1292 rows"]  # 212 collision rows
     assert _phases("search", p)[:2] == ["search: compiling the problem", "search: the programs over 8 sub-steps"]
     scan = _phases("search", p.replace(horizon=None))
     assert scan[0] == "search: compiling the problem"
