@@ -357,6 +357,18 @@ COLLISION_MODES = ("avoid", "ignore", {"follow": True}, {"swap": False}, {"verte
                    {"vertex": False, "follow": True})
 
 
+def _observed(rng: random.Random, ws: Workspace, robots: dict, secret_share: float, horizons: list[int]) -> dict:
+    """Labels, unobservable cells, secret robots, hide mode and horizon of a tiny problem, drawn in this order."""
+    kind = rng.choice(["column", "row", "cell", "none"])
+    unobs = frozenset(ws.index[c] for c in rng.sample(list(ws.cells), rng.randint(0, 2)))
+    return {
+        "observation": ObservationModel(kind, unobs),
+        "secret": tuple(r for r in robots if rng.random() < secret_share),
+        "hide": rng.choice(["final", "initial"]),
+        "horizon": rng.choice(horizons),
+    }
+
+
 def random_mapf_problem(seed: int) -> Problem:
     """Dense robots on a tiny map, often with robot-specific goals that permute their starts."""
     rng = random.Random(seed)
@@ -379,17 +391,12 @@ def random_mapf_problem(seed: int) -> Problem:
         parts = [f"(final(A, {rng.choice(names)}) | {' & '.join(parts)})"]
     if rng.random() < 0.4:  # team-level atoms only (the paper's kind): some robot in each goal
         parts = [f"final(goal_{r})" for r in names] + (["visit(A)"] if rng.random() < 0.4 else [])
-    kind = rng.choice(["column", "row", "cell", "none"])
-    unobs = frozenset(ws.index[c] for c in rng.sample(cells, rng.randint(0, 2)))
     return Problem.create(
         ws,
         robots=robots,
         regions=regions,
         task=" & ".join(parts),
-        observation=ObservationModel(kind, unobs),
-        secret=tuple(r for r in robots if rng.random() < 0.3),
-        hide=rng.choice(["final", "initial"]),
-        horizon=rng.choice([1, 2, 3]) if k == 2 else rng.choice([2, 3]),
+        **_observed(rng, ws, robots, 0.3, [1, 2, 3] if k == 2 else [2, 3]),
         collisions=rng.choice(COLLISION_MODES),
         name=f"mapf-{seed}",
         # stronger secrecy now and then (drawn last: the earlier draws stay as they were)
@@ -483,21 +490,16 @@ def random_shared_problem(seed: int) -> Problem:
     if rng.random() < 0.5:  # the paper's fragment, so that paper-ilp takes part
         task = random_fragment(rng, names[:3])
     else:
-        parts = [f"final(goal_{r}, r{r[1:]})" for r in rng.sample(list(robots), rng.randint(1, k))]
+        parts = [f"final(goal_{r}, {r})" for r in rng.sample(list(robots), rng.randint(1, k))]
         parts += [f"!final({rng.choice(names[:3])})"] if rng.random() < 0.5 else []
         parts += [f"visit({rng.choice(names[:3])})"] if rng.random() < 0.5 else []
         task = " & ".join(parts)
-    kind = rng.choice(["column", "row", "cell", "none"])
-    unobs = frozenset(ws.index[c] for c in rng.sample(cells, rng.randint(0, 2)))
     return Problem.create(
         ws,
         robots=robots,
         regions=regions,
         task=task,
-        observation=ObservationModel(kind, unobs),
-        secret=tuple(r for r in robots if rng.random() < 0.25),
-        hide=rng.choice(["final", "initial"]),
-        horizon=rng.choice([1, 2, 2, 3]) if k == 2 else rng.choice([1, 2]),
+        **_observed(rng, ws, robots, 0.25, [1, 2, 2, 3] if k == 2 else [1, 2]),
         collisions=mode,
         name=f"shared-{seed}",
     )
