@@ -290,11 +290,34 @@ def test_engines_match_the_oracle(engine):
     assert agreements(engine, map(random_problem, SEEDS)) >= 150
 
 
+def features(problem: Problem) -> set[str]:
+    """Which stronger-secrecy options ``problem`` asks for (for coverage checks)."""
+    levels = [problem.secrecy_of(s) for s in problem.secret]
+    out = {f"k{lv.k}" for lv in levels if lv.k > 2}
+    out |= {"spread"} if any(lv.spread is not None for lv in levels) else set()
+    out |= {"sensitive"} if any(lv.sensitive for lv in levels) else set()
+    out |= {"knows_task"} if problem.knows_task and problem.forbidden else set()
+    out |= {"per_robot"} if len(set(levels)) > 1 or any(lv.k == 2 and lv.spread for lv in levels) else set()
+    return out
+
+
+#: The ILP engine solves every third strong instance (each solve costs more than search's); all of them
+#: together still cover every option in both modes (checked below).
+ILP_STRONG_EVERY = 3
+
+
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_engines_match_the_oracle_with_stronger_secrecy(engine):
     """k, spread, sensitive regions and knows_task, alone and together, in both modes."""
     strong = [p for p in map(random_secure_problem, SECURE_SEEDS) if not is_plain(p)]
-    assert agreements(engine, strong) >= 100
+    if engine != "ilp":  # search plans them all, paper-ilp refuses them all
+        assert agreements(engine, strong) >= 100
+        return
+    some = strong[::ILP_STRONG_EVERY]
+    assert agreements(engine, some) >= 50
+    covered = {(f, p.hide) for p in some for f in features(p)}
+    wanted = {"k3", "k4", "spread", "sensitive", "knows_task", "per_robot"}
+    assert covered >= {(f, hide) for f in wanted for hide in ("final", "initial")}, sorted(covered)
 
 
 def test_the_verifier_agrees_with_the_oracle_on_every_path():

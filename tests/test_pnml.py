@@ -138,3 +138,34 @@ def test_cli_export_pnml(tmp_path, cli, paper_yaml):
     assert read_pnml(out).to_labeled_net().n_transitions == 48
     r = cli("export", sc, "--pnml", out)
     assert r.code == 2 and "exists (use --force to replace it)" in r.err
+
+
+def test_security_options_round_trip():
+    from opaqueplan.examples import PAPER_YAML
+
+    p = loads(PAPER_YAML.replace("security: {secret: [r1], hide: final}",
+                                 "security: {secret: {r1: {k: 3, spread: 2.5}, r2: {sensitive: [P5]}}, hide: initial, "
+                                 "sensitive: [P2, P3], intruder: {knows_task: true}}"))
+    back = read_pnml(to_pnml(p.net, p)).security
+    assert back == {
+        "hide": "initial",
+        "knows_task": True,
+        "secret": {"r1": {"k": 3, "spread": 2.5, "sensitive": ["P2", "P3"]}, "r2": {"k": 2, "sensitive": ["P5"]}},
+    }
+    # the keys are the scenario's: the problem they describe is the one written
+    from opaqueplan.problem import Problem
+
+    rebuilt = Problem.create(p.workspace, robots={"r1": "s1", "r2": "s16"},
+                             regions={r: [p.net.places[c] for c in cells] for r, cells in p.regions.items()},
+                             task=p.task, secret=back["secret"], hide=back["hide"], knows_task=back["knows_task"],
+                             horizon=p.horizon)
+    assert dict(rebuilt.secrecy) == dict(p.secrecy) and rebuilt.hide == p.hide and rebuilt.knows_task
+    plain = paper_problem(secret=("r1",))
+    assert read_pnml(to_pnml(plain.net, plain)).security == {
+        "hide": "final", "knows_task": False, "secret": {"r1": {"k": 2, "sensitive": []}}}
+
+
+def test_a_bad_security_value_names_the_robot():
+    text = to_pnml(paper_problem().net, paper_problem(secret=("r1",))).replace('k="2"', 'k="two"')
+    with pytest.raises(ScenarioError, match="pnml: security k of robot 'r1' must be a whole number"):
+        read_pnml(text)

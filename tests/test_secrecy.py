@@ -82,10 +82,12 @@ def test_a_sensitive_start_cannot_be_hidden():
 
 def test_paper_ilp_refuses_the_new_options_with_exit_2(write, cli):
     path = write(PAPER_YAML.replace("hide: final}", "hide: final, k: 3}"))
-    with pytest.raises(EngineError, match=r"engine paper-ilp: security\.k go beyond the paper's model"):
+    with pytest.raises(EngineError, match=r"engine paper-ilp: security\.k go beyond the paper's model; "
+                                          r"use engine search or ilp"):
         opaqueplan.solve(opaqueplan.load(path), engine="paper-ilp")
     r = cli("solve", path, "--engine", "paper-ilp")
     assert r.code == 2 and r.err.count("\n") == 1 and "engine paper-ilp: security.k" in r.err
+    assert "use engine search or ilp" in r.err
 
 
 def test_knows_task_without_forbidden_cells_is_the_papers_notion():
@@ -157,16 +159,18 @@ def test_long_estimates_are_shortened_in_the_summary_only():
         ),
     ],
 )
-def test_infeasible_plans_name_the_stronger_cause(security, h, reason):
+@pytest.mark.parametrize("engine", ["search", "ilp"])
+def test_infeasible_plans_name_the_stronger_cause(security, h, reason, engine):
     text = PAPER_YAML.replace("P6: [s11]", "P6: [s11], S: [s1]").replace("horizon: 4", f"horizon: {h}")
     p = opaqueplan.loads(text.replace("security: {secret: [r1], hide: final}", f"security: {security}"))
     with pytest.raises(InfeasibleError) as info:
-        opaqueplan.solve(p, engine="search")
+        opaqueplan.solve(p, engine=engine)
     assert reason in info.value.reasons
 
 
-def test_k3_plans_carry_two_twins_with_different_finals():
-    plan = opaqueplan.solve(paper("security: {secret: [r1], k: 3}"), engine="search")
+@pytest.mark.parametrize("engine", ["search", "ilp"])
+def test_k3_plans_carry_two_twins_with_different_finals(engine):
+    plan = opaqueplan.solve(paper("security: {secret: [r1], k: 3}"), engine=engine)
     r1 = plan.robot("r1")
     assert plan.cost == 8 and len(r1.twins) == 2
     assert len({t.final for t in r1.twins} | {r1.final}) == 3

@@ -1,11 +1,12 @@
-"""Property tests of stronger secrecy on small random maps, with the search engine.
+"""Property tests of stronger secrecy on small random maps, with the search engine (and ilp).
 
 The least cost never falls when the requirement gets stronger (a larger k,
 a larger spread, more sensitive regions, an intruder who knows the task),
 and a requirement that only restates the paper's notion (a spread below one
 cell on a grid) costs exactly what the paper's notion costs: the program
 over estimates and the pair program agree. Every plan passes the verifier
-inside ``opaqueplan.solve``.
+inside ``opaqueplan.solve``. The ``ilp`` engine finds the same optima on
+these maps, larger than the oracle's.
 """
 
 from __future__ import annotations
@@ -49,11 +50,11 @@ def scenarios(draw) -> dict:
     )
 
 
-def cost(kw: dict, **security) -> float:
+def cost(kw: dict, engine: str = "search", **security) -> float:
     args = dict(kw)
     ws = args.pop("workspace")
     try:
-        return opaqueplan.solve(Problem.create(ws, **args, **security), engine="search", price=False).cost
+        return opaqueplan.solve(Problem.create(ws, **args, **security), engine=engine, price=False).cost
     except InfeasibleError:
         return math.inf
 
@@ -83,3 +84,14 @@ def test_sensitive_regions_and_an_informed_intruder_never_cost_less(kw):
 def test_the_estimate_program_gives_the_papers_results_for_the_papers_notion(kw):
     # every other cell of a grid is at least 1 away: spread 0.5 restates k = 2, through the other program
     assert cost(kw, spread=0.5) == cost(kw) == cost(kw, k=2)
+
+
+STRONG = [{"k": 3}, {"k": 4}, {"k": 3, "spread": 2.0}, {"spread": 2.5}, {"sensitive": ["R3"]},
+          {"knows_task": True, "k": 3}, {"k": 3, "sensitive": ["R2"], "knows_task": True, "spread": 1.5},
+          {"spread": 0.5}]
+
+
+@SETTINGS
+@given(scenarios(), st.sampled_from(STRONG))
+def test_ilp_and_search_find_the_same_optimum_under_stronger_secrecy(kw, security):
+    assert cost(kw, "ilp", **security) == cost(kw, **security)

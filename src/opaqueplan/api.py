@@ -32,12 +32,14 @@ def pick_engine(problem: Problem, engine: str, memory_limit: int | None = None) 
     """
     if engine != "auto":
         return engine
-    if not is_plain(problem) and STRONG_ENGINES:
-        return "search" if "search" in STRONG_ENGINES else STRONG_ENGINES[0]
     from .engines import ENGINES, sizes
     from .engines.search import AUTO_MAX_ATOMS
     from .spec import atoms
 
+    if not is_plain(problem):  # stronger secrecy: search when it fits (it is much the faster), else ilp
+        if "ilp" in STRONG_ENGINES and not sizes.fits(problem, "search", memory_limit):
+            return "ilp"
+        return "search"
     if len(atoms(problem.task)) <= AUTO_MAX_ATOMS and sizes.fits(problem, "search", memory_limit):
         return "search"
     return "ilp" if "ilp" in ENGINES else "paper-ilp"

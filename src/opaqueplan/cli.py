@@ -364,6 +364,9 @@ def export(
             # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
             engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
             print(f"engine auto: writing the {engine} model")
+        from .secrecy import require_engine
+
+        require_engine(problem, engine)  # paper-ilp's model has no room for the stronger secrecy options
         milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
         HighsBackend().write(milp, str(output), name=problem.name)
         print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")

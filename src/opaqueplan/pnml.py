@@ -7,7 +7,9 @@ robots' starts as ``initialMarking``, one transition per move, arcs with
 their ``inscription`` (always 1 here). What P/T nets have no element for
 sits in ``toolspecific`` blocks (tool ``opaqueplan``): each transition's
 label (``<label>e2</label>``, or ``<unobservable/>`` for ε) and weight,
-and on the net the robots, the label alphabet and the secret robots.
+and on the net the robots, the label alphabet and the security block
+(``hide``, ``knowsTask``, and per secret robot its ``k``, ``spread`` and
+sensitive regions), read back as :attr:`PnmlNet.security`.
 
 The reader accepts any P/T net in PNML (pages nested or not, with or
 without the namespace) into a :class:`PnmlNet`; state-machine nets with
@@ -102,9 +104,43 @@ def to_pnml(net: LabeledPetriNet, problem: Any = None, net_id: str | None = None
         robots = ET.SubElement(tool, "robots")
         for r, s in zip(problem.robots, problem.starts):
             ET.SubElement(robots, "robot", name=r, place=ids[s], secret="true" if r in problem.secret else "false")
-        ET.SubElement(tool, "security", hide=problem.hide)
+        _write_security(tool, problem)
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _write_security(tool: ET.Element, problem: Any) -> None:
+    """``<security hide=.. knowsTask=..>`` with each secret robot's own ``k``, ``spread`` and sensitive regions."""
+    sec = ET.SubElement(tool, "security", hide=problem.hide)
+    if getattr(problem, "knows_task", False):
+        sec.set("knowsTask", "true")
+    for r in problem.secret:
+        level = problem.secrecy_of(r)
+        el = ET.SubElement(sec, "secret", robot=r, k=str(level.k))
+        if level.spread is not None:
+            el.set("spread", repr(level.spread))
+        for region in level.sensitive:
+            ET.SubElement(el, "sensitive").text = region
+
+
+def _read_security(el: ET.Element) -> dict[str, Any]:
+    """The ``security`` block as scenario keys: hide, knows_task and secret (robot -> k, spread, sensitive)."""
+    out: dict[str, Any] = {"hide": el.get("hide", "final"), "knows_task": el.get("knowsTask") == "true"}
+    secret: dict[str, dict[str, Any]] = {}
+    for r in el:
+        if _local(r.tag) != "secret":
+            continue
+        name = r.get("robot", "")
+        level: dict[str, Any] = {"k": _int(r.get("k"), f"security k of robot {shorten(name)}", 2)}
+        if r.get("spread") is not None:
+            try:
+                level["spread"] = float(r.get("spread", ""))
+            except ValueError:
+                raise ScenarioError(f"pnml: security spread of robot {shorten(name)} is not a number") from None
+        level["sensitive"] = [(x.text or "").strip() for x in r if _local(x.tag) == "sensitive"]
+        secret[name] = level
+    out["secret"] = secret
+    return out
 
 
 def _xml_id(text: str) -> str:
@@ -128,6 +164,8 @@ class PnmlNet:
     names: dict[str, str] = field(default_factory=dict)
     positions: dict[str, tuple[float, float]] = field(default_factory=dict)
     robots: list[tuple[str, str, bool]] = field(default_factory=list)  # (name, place, secret)
+    # the writer's security block as scenario keys (hide, knows_task, secret: robot -> k, spread, sensitive)
+    security: dict[str, Any] = field(default_factory=dict)
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """Dense ``Pre`` and ``Post`` (places x transitions)."""
@@ -285,4 +323,7 @@ def read_pnml(source: str | Path | bytes) -> PnmlNet:
             robots = _child(tool, "robots")
             for r in robots if robots is not None else ():
                 net.robots.append((r.get("name", ""), r.get("place", ""), r.get("secret") == "true"))
+            security = _child(tool, "security")
+            if security is not None:
+                net.security = _read_security(security)
     return net

@@ -26,7 +26,7 @@ from .errors import EngineError, ScenarioError
 from .files import shorten
 
 #: Engines that plan with k > 2, spread, sensitive regions or an intruder who knows the task.
-STRONG_ENGINES: tuple[str, ...] = ("search",)
+STRONG_ENGINES: tuple[str, ...] = ("search", "ilp")
 
 
 @dataclass(frozen=True)
@@ -198,6 +198,15 @@ def distance(workspace, a: int, b: int) -> float:
     """Euclidean distance between the centres of cells ``a`` and ``b`` (see :func:`scale`)."""
     (xa, ya), (xb, yb) = workspace.coords[a], workspace.coords[b]
     return math.hypot(xa - xb, ya - yb) * scale(workspace)[0]
+
+
+def distances(workspace, a, b):
+    """:func:`distance` between cells ``a[i]`` and ``b[i]``, for arrays (numpy broadcasting applies)."""
+    import numpy as np
+
+    xy = np.asarray(workspace.coords, dtype=float)
+    d = xy[np.asarray(a)] - xy[np.asarray(b)]
+    return np.hypot(d[..., 0], d[..., 1]) * scale(workspace)[0]
 
 
 def shorten_cells(cells: Sequence[str], most: int = 8) -> str:

@@ -7,7 +7,8 @@ instances (see docs/semantics.md, "Limits"):
   horizon-aware count of (cell, twin cell, visit atoms) states) plus the
   interpreter's 60 MB;
 * ``ilp``: about 300 bytes per column of :func:`ilp_columns` (time-expanded
-  arcs of every flow; 3 to 5 times the columns the model really has), the
+  arcs of every flow, ``k - 1`` twin flows per secret robot; 3 to 5 times
+  the columns the model really has), the
   model being built and HiGHS's copy of it;
 * ``paper-ilp``: about 400 bytes per column of ILP (10), whose
   4kh(n + m) + 2k columns are known exactly.
@@ -74,12 +75,13 @@ def ilp_columns(problem: Problem) -> int:
     """An upper estimate of the compact ILP's columns: 2h layers of waits and moves per flow.
 
     The non-secret robots share one flow; each secret robot has its own and
-    its twin's; visit states double them.
+    its twin's, or its ``k - 1`` twins' under stronger secrecy; visit states double them.
     """
     h = _horizon(problem)
     net = problem.net
     arcs = int((net.n_places + net.n_transitions) * _reach(problem, h))
-    flows = (1 if len(problem.secret) < problem.n_robots else 0) + 2 * len(problem.secret)
+    twins = sum(max(1, problem.secrecy_of(s).k - 1) for s in problem.secret)
+    flows = (1 if len(problem.secret) < problem.n_robots else 0) + len(problem.secret) + twins
     # visit states multiply the nodes by up to 8, but few of them are reachable: twice, measured
     visits = 2 if any(a.kind == "visit" for a in atoms(problem.task)) else 1
     return 2 * h * arcs * max(flows, 1) * visits

@@ -74,16 +74,18 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
     active = np.flatnonzero((counts > 0) & (cm.kind != AUX))
     source = np.where(cm.transition >= 0, pad(net.src, 0)[cm.transition], cm.cell)
     tsource = np.where(model.twin_transition >= 0, pad(net.src, 0)[model.twin_transition], model.twin_cell)
-    # (robot, twin) -> per sub-step a list of [source, destination, remaining count, twin source, twin destination]
-    arcs: dict[tuple[int, bool], list[list[list[int]]]] = {}
+    number = model.twin_number if model.twin_number is not None else cm.twin.astype(np.int64)
+    # (robot, twin number: 0 none, i twin i) -> per sub-step a list of
+    # [source, destination, remaining count, twin source, twin destination]
+    arcs: dict[tuple[int, int], list[list[list[int]]]] = {}
     for col in active:
-        key = (int(cm.robot[col]), bool(cm.twin[col]))
+        key = (int(cm.robot[col]), int(number[col]))
         per = arcs.setdefault(key, [[] for _ in range(h2 + 1)])
         per[int(cm.substep[col])].append(
             [int(source[col]), int(cm.cell[col]), int(counts[col]), int(tsource[col]), int(model.twin_cell[col])]
         )
 
-    def trace(key: tuple[int, bool], start: int) -> list[int]:
+    def trace(key: tuple[int, int], start: int) -> list[int]:
         path = [start]
         for s in range(1, h2 + 1):
             for arc in arcs.get(key, [[]] * (h2 + 1))[s]:
@@ -95,27 +97,55 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
                 raise EngineError(f"engine ilp: the solution has no arc out of {net.places[path[-1]]} at sub-step {s}")
         return path
 
+    def trace_twin(j: int, i: int) -> tuple[int, ...]:
+        first = arcs.get((j, i), [[]] * 2)[1]
+        return tuple(trace((j, i), first[0][0] if first else problem.starts[j]))
+
     paths: dict[int, tuple[int, ...]] = {}
+
     for j in model.merged:
-        paths[j] = tuple(trace((MERGED, False), problem.starts[j]))
+        paths[j] = tuple(trace((MERGED, 0), problem.starts[j]))
     for j in model.named:
-        paths[j] = tuple(trace((j, False), problem.starts[j]))
-    twins: dict[int, tuple[int, ...]] = {}
+        paths[j] = tuple(trace((j, 0), problem.starts[j]))
+    twins: dict[int, tuple[int, ...] | list[tuple[int, ...]]] = {}
     for j, kind in model.twin_models.items():
         if kind == "split":
-            paths[j] = tuple(trace((j, False), problem.starts[j]))
-            first = arcs.get((j, True), [[]] * 2)[1]
-            t0 = first[0][0] if first else problem.starts[j]
-            twins[j] = tuple(trace((j, True), t0))
+            paths[j] = tuple(trace((j, 0), problem.starts[j]))
+            twin = trace_twin(j, 1)
         else:
-            per = arcs.get((j, False), [[] for _ in range(h2 + 1)])
-            robot, twin = [problem.starts[j]], [per[1][0][3] if per[1] else problem.starts[j]]
+            per = arcs.get((j, 0), [[] for _ in range(h2 + 1)])
+            robot, tw = [problem.starts[j]], [per[1][0][3] if per[1] else problem.starts[j]]
             for s in range(1, h2 + 1):
-                arc = next(a for a in per[s] if a[0] == robot[-1] and a[3] == twin[-1])
+                arc = next(a for a in per[s] if a[0] == robot[-1] and a[3] == tw[-1])
                 robot.append(arc[1])
-                twin.append(arc[4])
-            paths[j], twins[j] = tuple(robot), tuple(twin)
+                tw.append(arc[4])
+            paths[j], twin = tuple(robot), tuple(tw)
+        # under stronger secrecy a list of the k - 1 twins, twin 1 (the far one) first
+        twins[j] = [twin, *(trace_twin(j, i) for i in range(2, model.n_twins.get(j, 1) + 1))] \
+            if j in model.strong else twin
     return [paths[j] for j in range(problem.n_robots)], twins
+
+
+def twin_order(problem: Problem, model: ILPModel, j: int, path, given) -> list[tuple[int, ...]]:
+    """Robot j's twins in the model's order: the farthest first (twin 1 of a spread), the others by hidden cell.
+
+    This is the order the rows of :mod:`.alternatives` ask for (``ORDER_TWINS``).
+    """
+    if len(given) and not isinstance(given[0], (list, tuple, np.ndarray)):
+        given = [given]  # the paper's one twin
+    given = [tuple(int(c) for c in t) for t in given]
+    at = 0 if problem.hide == "initial" else -1
+    if j not in model.strong or len(given) < 2:
+        return given
+    from ...secrecy import distance
+
+    level = problem.secrecy_of(problem.robots[j])
+    rest = sorted(given, key=lambda t: t[at])
+    if level.spread is None:
+        return rest
+    true = path[at]
+    far = max(rest, key=lambda t: (distance(problem.workspace, true, t[at]), -t[at]))
+    return [far, *(t for t in rest if t is not far)]
 
 
 def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int, ...]]) -> np.ndarray | None:
@@ -143,7 +173,13 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
             for s in range(1, h2 + 1):
                 x[model.arc_index[key(("own", j), paths[j], s)]] = 1
         for j, kind in model.twin_models.items():
-            p, q = paths[j], twins[j]
+            p = paths[j]
+            q, *more = twin_order(problem, model, j, p, twins[j])
+            if len(more) != model.n_twins.get(j, 1) - 1:
+                return None
+            for i, other in enumerate(more, start=2):
+                for s in range(1, h2 + 1):
+                    x[model.arc_index[(("twin", j, i), s, other[s - 1], other[s])]] = 1
             for s in range(1, h2 + 1):
                 if kind == "pair":
                     pair_key = key(("pair", j), p, s)  # (flow, s, a, c[, visited]) -> the twin's move goes in too

@@ -142,3 +142,18 @@ def add_conservation(b, cols: np.ndarray, st: np.ndarray, in_node: np.ndarray, o
         shape=(len(nodes), len(cols)),
     )
     b.add_block([(cols, mat)], 0, 0, names=[f"{prefix}_{v}" for v in nodes])
+
+
+def synchronise(b: MILPBuilder, real: Flow, twin: Flow, moves: Moves, h2: int, name: str) -> None:
+    """At every even sub-step, the robot and its twin fire the same label (waits follow: one unit each)."""
+    rc, rs, rt = real.cat("cols"), real.cat("substep"), real.cat("trans")
+    tc, ts_, tt = twin.cat("cols"), twin.cat("substep"), twin.cat("trans")
+    rl = pad(moves.label, -1)[rt]
+    tl = pad(moves.label, -1)[tt]
+    for s in range(2, h2 + 1, 2):
+        for e in np.union1d(rl[(rs == s) & (rl >= 0)], tl[(ts_ == s) & (tl >= 0)]):
+            r_sel = (rs == s) & (rl == e)
+            t_sel = (ts_ == s) & (tl == e)
+            b.add_row((np.concatenate([rc[r_sel], tc[t_sel]]),
+                       np.concatenate([np.ones(int(r_sel.sum())), -np.ones(int(t_sel.sum()))])),
+                      lower=0, upper=0, name=f"sync_{name}_{s}_e{e}")

@@ -5,12 +5,12 @@ in this order (the order fixes the column and row numbering):
 
 1. :func:`~.flows.add_merged_flow`: the non-secret robots, one integer flow
    (:func:`~.flows.add_named_flows`: a flow each for those robot-specific atoms name);
-2. :func:`~.twins.add_secret_robots`: each secret robot with its twin;
+2. :func:`~.twins.add_secret_robots`: each secret robot with its twin (its k - 1
+   twins under stronger secrecy, :mod:`.alternatives`);
 3. :func:`~.capacity.add_capacity_rows`: no two real robots collide (``collisions``);
 4. :func:`~.task.add_task_rows`: the task over the real flows.
 
-A new kind of row (collisions, more twins per robot) is one more builder
-module and one more line here.
+A new kind of row is one more builder module and one more line here.
 
 Examples
 --------
@@ -111,6 +111,10 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
     milp = asm.b.build()
     twin_cell, twin_trans = twin_columns(asm.flows, milp.n_cols)
     switch_cols, switch_on = switch_map(asm.switches, milp.n_cols)
+    twin_number = np.zeros(milp.n_cols, dtype=np.int64)
+    for fl in asm.flows:
+        if fl.twin:  # key ("twin", j) for twin 1, ("twin", j, i) for twin i
+            twin_number[fl.cat("cols")] = fl.key[2] if len(fl.key) > 2 else 1
     return ILPModel(
         milp=milp,
         twin_cell=twin_cell,
@@ -127,4 +131,8 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         options=options,
         switch_cols=switch_cols,
         switch_on=switch_on,
+        n_twins=asm.n_twins,
+        twin_number=twin_number,
+        alt_pairs=asm.alt_pairs,
+        strong=frozenset(asm.strong),
     )

@@ -90,6 +90,9 @@ class Assembly:
     twin_models: dict[int, str] = field(default_factory=dict)
     pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
     pair_arcs: dict[int, int] = field(default_factory=dict)
+    alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)  # twins 2.. of stronger secrecy
+    n_twins: dict[int, int] = field(default_factory=dict)  # per secret robot, its twins (k - 1 under stronger secrecy)
+    strong: set[int] = field(default_factory=set)  # secret robots under stronger secrecy
     indicators: list[tuple[int, Formula]] = field(default_factory=list)
     # collision switches (capacity.py): (switch columns, arc columns, the switch of each arc) per block
     switches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
@@ -136,6 +139,13 @@ class ILPModel:
     # collision switches: a binary column per row of switch_on, 1 exactly when an arc of that row carries flow
     switch_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     switch_on: sp.csr_matrix | None = None
+    # per secret robot its number of twins; per column which twin it moves (0: none or a pair flow's robot)
+    n_twins: dict[int, int] = field(default_factory=dict)
+    twin_number: np.ndarray | None = None
+    # per secret robot with more than one twin, the pairs that twins 2 .. k-1 use
+    alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    # per secret robot under stronger secrecy: its twins are a list (None: the paper's one twin)
+    strong: frozenset[int] = frozenset()
 
     def switches_of(self, x: np.ndarray) -> np.ndarray:
         """The switch values that go with the arc values ``x`` (a plan's, for a warm start)."""

@@ -21,6 +21,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,14 +110,18 @@ def _pair_image(P: sp.csr_matrix, mats: list[sp.csr_matrix]) -> sp.csr_matrix:
 
 
 def pair_sweep(
-    moves: Moves, P0: sp.csr_matrix, allowed: np.ndarray, final_ok: np.ndarray, same_final: bool, h2: int
+    moves: Moves, P0: sp.csr_matrix, allowed: np.ndarray, final_ok: np.ndarray, same_final: bool, h2: int,
+    twin_ok: np.ndarray | None = None, final_pairs: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[list[sp.csr_matrix], list[float]]:
     """Useful (robot cell, twin cell) pairs per layer, and the number of pair arcs per layer.
 
     Odd sub-steps move robot and twin independently (nothing is observed);
-    even ones move both with the same label, or neither.
+    even ones move both with the same label, or neither. ``twin_ok`` keeps
+    the twin in those cells from layer 1 on (an alternative's restricted
+    net); ``final_pairs(robot cells, twin cells)`` keeps some final pairs only.
     """
     row_ok = sp.diags(allowed.astype(float))
+    col_ok = None if twin_ok is None else sp.diags(twin_ok.astype(float))
     fwd = [as_bool(P0)]
     for s in range(1, h2 + 1):
         limits.check()
@@ -126,11 +131,16 @@ def pair_sweep(
             nxt = U.T @ P @ U
         else:
             nxt = P + _pair_image(P, moves.by_label)
-        fwd.append(as_bool(row_ok @ nxt))
+        nxt = row_ok @ nxt
+        fwd.append(as_bool(nxt if col_ok is None else nxt @ col_ok))
     keep: list[sp.csr_matrix] = [sp.csr_matrix((moves.n, moves.n))] * (h2 + 1)
     last = as_bool(sp.diags(final_ok.astype(float)) @ fwd[h2])
     diagonal = last.multiply(sp.identity(moves.n, format="csr"))
-    keep[h2] = as_bool(diagonal if same_final else last - diagonal)
+    last = as_bool(diagonal if same_final else last - diagonal).tocoo()
+    if final_pairs is not None:
+        sel = final_pairs(last.row.astype(np.int64), last.col.astype(np.int64))
+        last = sp.coo_matrix((last.data[sel], (last.row[sel], last.col[sel])), shape=last.shape)
+    keep[h2] = last.tocsr()
     arcs = [0.0] * (h2 + 1)
     for s in range(h2, 0, -1):
         limits.check()

@@ -7,6 +7,11 @@
   even sub-step, and kept apart at the end without big-M.
 * ``auto``: ``pair`` unless it has more than ``PAIR_FACTOR`` times the arcs
   of ``split`` or more than ``PAIR_MAX_ARCS`` arcs.
+
+A robot asked for more than the paper's notion (``k``, ``spread``,
+``sensitive``, an intruder who knows the task; :mod:`.alternatives`) gets
+``k - 1`` twins on the restricted net: twin 1 in the pair or split model as
+above, the others as single flows synchronised with the robot's labels.
 """
 
 from __future__ import annotations
@@ -17,7 +22,9 @@ import scipy.sparse as sp
 from ... import limits
 from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
-from .flows import add_conservation, add_flow
+from ...secrecy import plain_secret
+from .alternatives import Restriction, add_other_twins, restriction
+from .flows import add_conservation, add_flow, synchronise
 from .model import Assembly, Flow
 from .network import Moves, layer_arcs, pad, pair_layer_arcs, pair_sweep, ranges
 
@@ -39,19 +46,16 @@ def add_secret_robots(
     for j in problem.secret_index:
         name = problem.robots[j]
         s0 = problem.starts[j]
+        strong: Restriction | None = None if plain_secret(problem, name) else restriction(problem, j)
         if same is not None:
             pairs, n_pair = same.pairs[j], same.pair_arcs[j]
         else:
-            if initial_mode:
-                P0 = sp.csr_matrix((np.ones(n - 1), (np.full(n - 1, s0), np.delete(np.arange(n), s0))), shape=(n, n))
-            else:
-                P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
-            pairs, pair_arcs = pair_sweep(moves, P0, asm.allowed, asm.final_ok, initial_mode, h2)
-            n_pair = int(sum(pair_arcs))
+            pairs, n_pair = _pairs(asm, j, strong, far=True)
         asm.pairs[j] = pairs
         asm.pair_arcs[j] = n_pair
         if pairs[0].nnz == 0:
-            asm.fail(f"no twin trajectory can hide robot {name} within the horizon")
+            asm.fail(strong.cause(problem, j) if strong is not None else
+                     f"no twin trajectory can hide robot {name} within the horizon")
         robot_layers = [np.asarray(P.sum(axis=1)).ravel() > 0 for P in pairs]
         twin_layers = [np.asarray(P.sum(axis=0)).ravel() > 0 for P in pairs]
         split_arcs = sum(
@@ -68,6 +72,7 @@ def add_secret_robots(
                           len(asm.tracked))
             asm.flows.append(fl)
             pair_conservation(asm.b, fl, pairs, h2, n)
+            real, twin = fl, None
         else:
             real = Flow(("real", j), j, False, True)
             supply = np.zeros(n)
@@ -77,6 +82,38 @@ def add_secret_robots(
             add_flow(asm, twin, twin_layers, None if initial_mode else supply, 1.0, f"x_{name}_twin")
             synchronise(asm.b, real, twin, moves, h2, name)
             separate_finals(asm.b, real, twin, h2, n, initial_mode, name)
+        asm.n_twins[j] = 1
+        if strong is not None:
+            asm.strong.add(j)
+            if strong.k > 2:  # twins 2 .. k-1 run on the pairs without the spread (only twin 1 must be far)
+                others = same.alt_pairs[j] if same is not None else (
+                    pairs if strong.spread is None else _pairs(asm, j, strong, far=False)[0])
+                asm.alt_pairs[j] = others
+            add_other_twins(asm, j, strong, real, twin, asm.alt_pairs.get(j))
+
+
+def _pairs(asm: Assembly, j: int, strong: Restriction | None, far: bool) -> tuple[list[sp.csr_matrix], int]:
+    """Useful (robot cell, twin cell) pairs of secret robot j per layer, and their arcs.
+
+    With ``strong`` the twin keeps to an alternative's restricted net, and
+    with ``far`` (twin 1 of a ``spread``) its hidden cell is at least the spread away.
+    """
+    problem, n, h2 = asm.problem, asm.n, asm.h2
+    initial_mode = problem.hide == "initial"
+    s0 = problem.starts[j]
+    if initial_mode:
+        tw = np.delete(np.arange(n), s0)
+        if strong is not None:
+            tw = tw[strong.start_ok[tw] & (strong.far_from(np.full(len(tw), s0), tw) if far else True)]
+        P0 = sp.csr_matrix((np.ones(len(tw)), (np.full(len(tw), s0), tw)), shape=(n, n))
+    elif strong is not None and not strong.start_ok[s0]:  # a sensitive start: no alternative at all
+        P0 = sp.csr_matrix((n, n))
+    else:
+        P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
+    twin_ok = strong.ok if strong is not None else None
+    final_pairs = strong.far_from if strong is not None and far and not initial_mode and strong.spread else None
+    pairs, pair_arcs = pair_sweep(asm.moves, P0, asm.allowed, asm.final_ok, initial_mode, h2, twin_ok, final_pairs)
+    return pairs, int(sum(pair_arcs))
 
 
 def add_pair_flow(
@@ -134,21 +171,6 @@ def pair_conservation(b: MILPBuilder, fl: Flow, pairs, h2: int, n: int) -> None:
     in_node = (st * nn + dst * n + tdst) * k + mdst
     out_node = ((st - 1) * nn + src * n + tsrc) * k + msrc
     add_conservation(b, cols, st, in_node, out_node, h2, f"pflow_{fl.robot}")
-
-
-def synchronise(b: MILPBuilder, real: Flow, twin: Flow, moves: Moves, h2: int, name: str) -> None:
-    """At every even sub-step, the robot and its twin fire the same label (waits follow: one unit each)."""
-    rc, rs, rt = real.cat("cols"), real.cat("substep"), real.cat("trans")
-    tc, ts_, tt = twin.cat("cols"), twin.cat("substep"), twin.cat("trans")
-    rl = pad(moves.label, -1)[rt]
-    tl = pad(moves.label, -1)[tt]
-    for s in range(2, h2 + 1, 2):
-        for e in np.union1d(rl[(rs == s) & (rl >= 0)], tl[(ts_ == s) & (tl >= 0)]):
-            r_sel = (rs == s) & (rl == e)
-            t_sel = (ts_ == s) & (tl == e)
-            b.add_row((np.concatenate([rc[r_sel], tc[t_sel]]),
-                       np.concatenate([np.ones(int(r_sel.sum())), -np.ones(int(t_sel.sum()))])),
-                      lower=0, upper=0, name=f"sync_{name}_{s}_e{e}")
 
 
 def separate_finals(b: MILPBuilder, real: Flow, twin: Flow, h2: int, n: int, initial_mode: bool, name: str) -> None:

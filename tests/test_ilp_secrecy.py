@@ -1,0 +1,147 @@
+"""The compact ILP under stronger secrecy: k - 1 twin flows, restricted nets, spread rows, decoding, export."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import opaqueplan
+from opaqueplan.engines import ilp as ilp_mod
+from opaqueplan.engines import sizes
+from opaqueplan.engines.ilp import alternatives
+from opaqueplan.errors import InfeasibleError
+from opaqueplan.examples import PAPER_YAML, paper_problem
+from opaqueplan.milp import AUX
+from opaqueplan.secrecy import Secrecy
+from opaqueplan.solvers.highs import new_highs
+
+
+def strong(hide: str = "final", horizon: int = 5, **level) -> opaqueplan.Problem:
+    p = paper_problem(secret=("r1",), horizon=horizon)
+    return p.replace(secrecy={"r1": Secrecy(**level)}, hide=hide)
+
+
+def cost(problem: opaqueplan.Problem, engine: str) -> float | None:
+    try:
+        plan = opaqueplan.solve(problem, engine=engine, price=False)
+    except InfeasibleError:
+        return None
+    assert plan.status == "optimal" and plan.report.ok
+    return plan.cost
+
+
+@pytest.fixture
+def twin_model(monkeypatch):
+    """``twin_model("split")``: the engine builds that twin model, without a warm start."""
+
+    def force(kind: str) -> None:
+        real = ilp_mod.formulate
+        monkeypatch.setattr(ilp_mod, "formulate", lambda p, twin_model="auto", **kw: real(p, kind, **kw))
+        monkeypatch.setattr(ilp_mod.CompactILP, "warm_start", False)
+
+    return force
+
+
+def test_k_minus_1_twin_flows_with_their_rows():
+    model = ilp_mod.formulate(strong(k=4, spread=2.0), "split")
+    assert model.n_twins == {0: 3} and model.twin_models == {0: "split"}
+    assert set(np.unique(model.twin_number[model.milp.columns.twin])) == {1, 2, 3}
+    names = " ".join(model.milp.row_names)
+    # finals pairwise apart, twin 1 far, twins 2 and 3 in order of their final cells
+    assert "apart_r1_" in names and "spread_r1_" in names and "order_r1_1" in names
+    pair = ilp_mod.formulate(strong(k=4, spread=2.0), "pair")
+    assert "spread_r1_" not in " ".join(pair.milp.row_names)  # the pair model keeps only far final pairs
+
+
+@pytest.mark.parametrize("kind", ["pair", "split"])
+@pytest.mark.parametrize("hide", ["final", "initial"])
+@pytest.mark.parametrize("level", [{"k": 3}, {"k": 4}, {"k": 3, "spread": 3.0}, {"spread": 2.5},
+                                   {"k": 3, "sensitive": ("P5",)}], ids=str)
+def test_both_twin_models_find_the_search_optimum(twin_model, kind, hide, level):
+    p = strong(hide, **level)
+    expected = cost(p, "search")
+    twin_model(kind)
+    assert cost(p, "ilp") == expected
+
+
+def test_twins_keep_off_sensitive_cells_and_the_tasks_forbidden_cells():
+    p = strong(k=3, sensitive=("P2",)).replace(knows_task=True)
+    sensitive, forbidden = p.regions["P2"], p.forbidden
+    assert forbidden
+    for kind in ("pair", "split"):
+        model = ilp_mod.formulate(p, kind)
+        cm = model.milp.columns
+        on = cm.kind != AUX
+        twin_cell = np.where(cm.twin, cm.cell, model.twin_cell)  # a pair arc's twin side, or a twin flow's arc
+        has_twin = on & (cm.twin | (model.twin_cell >= 0))
+        assert not np.isin(twin_cell[has_twin], list(sensitive | forbidden)).any()
+    plan = opaqueplan.solve(p, engine="ilp", price=False)
+    assert plan.report.ok and len(plan.robot("r1").twins) == 2
+    for t in plan.robot("r1").twins:
+        assert not set(t.path) & {p.net.places[c] for c in sensitive | forbidden}
+
+
+@pytest.mark.parametrize("hide", ["final", "initial"])
+def test_the_search_plan_is_a_start_of_the_model_and_decodes_back(hide):
+    p = strong(hide, k=4, spread=2.0)
+    found = opaqueplan.engines.get_engine("search").solve(p, opaqueplan.engines.SolveOptions())
+    for kind in ("pair", "split"):
+        model = ilp_mod.formulate(p, kind)
+        x = ilp_mod.encode(p, model, list(found.paths), found.twins)
+        assert x is not None and float(model.milp.c @ x) == found.cost
+        paths, twins = ilp_mod.decode(p, model, x)
+        assert paths == list(found.paths)
+        at = -1 if hide == "final" else 0
+        assert sorted(t[at] for t in twins[0]) == sorted(t[at] for t in found.twins[0])
+        assert len(twins[0]) == 3
+
+
+def test_ordering_the_twins_keeps_the_optimum(monkeypatch, twin_model):
+    problems = [strong(h, k=4) for h in ("final", "initial")] + [strong(k=4, spread=2.0)]
+    twin_model("split")
+    ordered = [cost(p, "ilp") for p in problems]
+    monkeypatch.setattr(alternatives, "ORDER_TWINS", False)
+    assert [cost(p, "ilp") for p in problems] == ordered == [cost(p, "search") for p in problems]
+
+
+def test_a_sensitive_start_is_infeasible_before_any_solve():
+    text = PAPER_YAML.replace("P6: [s11]", "P6: [s11], S: [s1]")  # S holds r1's start
+    p = opaqueplan.loads(text.replace("hide: final}", "hide: final, sensitive: [S]}"))
+    res = opaqueplan.engines.get_engine("ilp").solve(p, opaqueplan.engines.SolveOptions())
+    assert res.status == "infeasible" and res.stats.raw_status == "pruned"
+    assert res.reasons == ("secret robot r1 starts in sensitive region S: every trajectory from there "
+                           "enters it, so no innocent explanation exists at any horizon",)
+
+
+def test_the_size_estimate_counts_every_twin_flow():
+    plain, more = strong(k=2), strong(k=4)
+    assert sizes.ilp_columns(more) > sizes.ilp_columns(plain)
+    assert sizes.ilp_columns(more) >= ilp_mod.formulate(more).milp.n_cols  # an upper estimate
+    assert sizes.estimate(more, "ilp") > sizes.estimate(plain, "ilp")
+
+
+def test_auto_takes_ilp_when_search_does_not_fit(monkeypatch):
+    p = strong(k=3)
+    assert opaqueplan.api.pick_engine(p, "auto") == "search"
+    monkeypatch.setattr(sizes, "fits", lambda problem, engine, limit=None: engine != "search")
+    assert opaqueplan.api.pick_engine(p, "auto") == "ilp"
+
+
+def test_export_writes_the_stronger_model_and_paper_ilp_refuses_it(cli, write, tmp_path):
+    text = PAPER_YAML.replace("hide: final}", "hide: final, k: 3, spread: 2}")
+    path = write(text.replace("horizon: 4", "horizon: 5"))
+    out = tmp_path / "k3.mps"
+    r = cli("export", path, "--engine", "ilp", "--model", out)
+    assert r.code == 0, r.err
+    milp = ilp_mod.build(opaqueplan.load(path))
+    assert f"({milp.n_cols} variables, {milp.n_rows} rows)" in r.out
+    h = new_highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(out))
+    h.run()
+    assert h.getNumCol() == milp.n_cols
+    assert h.getInfo().objective_function_value == pytest.approx(cost(opaqueplan.load(path), "search"))
+    r = cli("export", path, "--engine", "paper-ilp", "--model", tmp_path / "paper.mps")
+    assert r.code == 2 and r.err.count("\n") == 1
+    assert ("engine paper-ilp: security.k, security.spread go beyond the paper's model; "
+            "use engine search or ilp") in r.err
