@@ -33,11 +33,16 @@ from .size import fits
 from .solver import Solver
 
 
-def arrival(model: Model, start: int, *, prune: bool = True, limit: int = 1 << 30) -> np.ndarray:
+def arrival(
+    model: Model, start: int, *, prune: bool = True, limit: int = 1 << 30, banned: np.ndarray | None = None
+) -> np.ndarray:
     """Earliest sub-step (1, 2, ...) at which a robot from ``start`` can be in each cell (-1: never).
 
     Sub-step 2i-1 allows one unobservable move, sub-step 2i one observable
-    move; with ``prune`` the robot avoids the forbidden cells (from sub-step 1 on).
+    move; with ``prune`` the robot avoids the forbidden cells (from sub-step 1 on),
+    with ``banned`` (a boolean mask over cells) those cells too. A robot that may not
+    wait on its start leaves it at sub-step 1. The scan stops after ``limit`` sub-steps
+    or once two sub-steps in a row reach nothing new (nothing new ever follows).
 
     >>> from opaqueplan.examples import paper_problem
     >>> from opaqueplan.engines.search.model import compile_problem
@@ -47,10 +52,12 @@ def arrival(model: Model, start: int, *, prune: bool = True, limit: int = 1 << 3
     """
     n = model.n
     moves = model.real_moves if prune else model.moves
+    keep = np.ones(n, dtype=bool) if banned is None else ~banned
     out = np.full(n, -1, dtype=np.int64)
     cur = np.zeros(n, dtype=bool)
     cur[start] = True
-    at1 = np.zeros(n, dtype=bool) if prune and model.forbidden[start] else cur.copy()
+    stays = keep[start] and not (prune and model.forbidden[start])
+    at1 = cur.copy() if stays else np.zeros(n, dtype=bool)
     k = 0
     stale = 0
     while k < limit:
@@ -58,15 +65,12 @@ def arrival(model: Model, start: int, *, prune: bool = True, limit: int = 1 << 3
         ptr, dst = moves["u" if k % 2 else "o"][:2]
         src = np.flatnonzero(cur)
         cnt = ptr[src + 1] - ptr[src]
-        nxt = np.zeros(n, dtype=bool)
-        if k == 1:
-            nxt |= at1
-        else:
-            nxt |= cur
+        nxt = at1.copy() if k == 1 else cur.copy()
         if len(src):
             first = np.repeat(ptr[src], cnt)
             rank = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
             nxt[dst[first + rank]] = True
+        nxt &= keep
         new = nxt & (out < 0)
         out[new] = k
         stale = stale + 1 if not new.any() and k > 1 else 0
@@ -168,7 +172,7 @@ def explain(
             continue
         dp, _ = solver.where[j]
         name = problem.robots[j]
-        cause = secrecy_cause(problem, j, h, limit)
+        cause = secrecy_cause(problem, j, h, limit, model)
         if cause is not None:
             reasons.append(cause)
             continue
@@ -203,32 +207,7 @@ def explain(
     return (f"{head}; no horizon up to {limit} works",)
 
 
-def _reach(problem: Problem, start: int, banned: frozenset[int], avoid_start: bool, substeps: int) -> np.ndarray:
-    """Earliest sub-step at which a trajectory from ``start`` that never enters ``banned`` is in each cell."""
-    net = problem.net
-    out = np.full(net.n_places, -1, dtype=np.int64)
-    if avoid_start:
-        return out
-    out[start] = 0
-    cur, same = {start}, 0
-    for k in range(1, substeps + 1):
-        want = k % 2 == 0
-        nxt = set(cur) if k > 1 or start not in banned else set()
-        for t in range(net.n_transitions):
-            a, b = int(net.src[t]), int(net.dst[t])
-            if a in cur and bool(net.observable[t]) == want and b not in banned:
-                nxt.add(b)
-        for c in nxt:
-            if out[c] < 0:
-                out[c] = k
-        same = same + 1 if nxt == cur and k > 1 else 0
-        if same >= 2:  # nothing new at an odd and an even sub-step: nothing new ever
-            break
-        cur = nxt
-    return out
-
-
-def secrecy_cause(problem: Problem, j: int, h: int, limit: int) -> str | None:
+def secrecy_cause(problem: Problem, j: int, h: int, limit: int, model: Model | None = None) -> str | None:
     """Why secret robot j cannot be hidden as asked, when a stronger requirement is the cause.
 
     A sensitive start; k larger than the cells its alternatives can reach; a
@@ -249,8 +228,17 @@ def secrecy_cause(problem: Problem, j: int, h: int, limit: int) -> str | None:
     if problem.hide != "final":
         return None
     avoid, later = blocked_cells(problem, name)
-    alt = _reach(problem, start, avoid | later, start in avoid, 2 * limit)
-    real = _reach(problem, start, problem.forbidden, False, 2 * limit)
+    model = model if model is not None else compile_problem(problem)
+
+    def mask(cells: frozenset[int]) -> np.ndarray:
+        out = np.zeros(model.n, dtype=bool)
+        out[list(cells)] = True
+        return out
+
+    # where an alternative can be (it never enters the cells it must avoid; from a start in one, nowhere)
+    alt = np.full(model.n, -1, dtype=np.int64) if start in avoid else arrival(
+        model, start, prune=False, limit=2 * limit, banned=mask(avoid | later))
+    real = arrival(model, start, limit=2 * limit)  # where the robot can be
 
     def within(arr: np.ndarray, hh: int) -> np.ndarray:
         return np.flatnonzero((arr >= 0) & (arr <= 2 * hh))
