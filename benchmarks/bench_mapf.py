@@ -40,6 +40,7 @@ from bench_search import DATA, _write, opaqueplan_cmd, run, scenario_yaml  # noq
 MAPS = {
     "random-32-32-10": ("random-32-32-10.map", "random-32-32-10-random-1.scen"),
     "warehouse": ("warehouse-10-20-10-2-1.map", "warehouse-10-20-10-2-1-random-1.scen"),
+    "maze": ("maze-32-32-2.map", "maze-32-32-2-even-10.scen"),  # benchmarks/bench_cbs.py
 }
 ILP_MAX_AGENTS = 10  # and only on random-32-32-10: larger models outgrow the memory of the machine
 MAPF = [("random-32-32-10", 10), ("random-32-32-10", 20), ("random-32-32-10", 30), ("warehouse", 10), ("warehouse", 20)]
@@ -98,22 +99,15 @@ def secret_instance():
     return _write(name, text + "collisions: avoid\n").path
 
 
+def solve_args(path: Path, engine: str, out_json: Path, limit: float) -> list[str]:
+    """``opaqueplan solve`` quietly, the plan written to ``out_json``, with a time limit."""
+    return ["solve", str(path), "--engine", engine, "--quiet", "--force", "--json", str(out_json), "--time-limit",
+            str(limit)]
+
+
 def ours(path: Path, engine: str, limit: float) -> dict:
     out_json = Path(tempfile.gettempdir()) / f"{path.stem}.{engine}.plan.json"  # outside the repository
-    cmd = [
-        *opaqueplan_cmd(),
-        "solve",
-        str(path),
-        "--engine",
-        engine,
-        "--quiet",
-        "--force",
-        "--json",
-        str(out_json),
-        "--time-limit",
-        str(limit),
-    ]
-    wall, mem, out, code = run(cmd)
+    wall, mem, out, code = run([*opaqueplan_cmd(), *solve_args(path, engine, out_json, limit)])
     res = {"wall": wall, "mib": mem, "code": code}
     if code == 0:
         plan = json.loads(out_json.read_text())
@@ -167,6 +161,15 @@ def _steps(plan: dict) -> dict[str, list]:
     return {r: [d["xy"][2 * t] for t in range(len(d["xy"]) // 2 + 1)] for r, d in plan["robots"].items()}
 
 
+def run_peer(key: str, k: int, limit: float) -> tuple[float, float, dict]:
+    """(wall s, peak MiB, the peer's JSON) of pymapf's CBS on the first k agents, in a child process."""
+    map_file, scen_file = MAPS[key]
+    script = str(Path(__file__).parent / "peer_mapf.py")
+    files = [str(DATA / map_file), str(DATA / scen_file)]
+    wall, mem, out, code = run([sys.executable, script, *files, str(k), str(limit)])
+    return wall, mem, json.loads(out.strip().splitlines()[-1]) if code == 0 else {"solved": False}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", choices=["mapf", "secret"], default=None)
@@ -197,18 +200,7 @@ def main() -> int:
                     f"| {path.stem} | {h} | opaqueplan {eng} | {r['status']} | {moves(st)} | {soc(st)} | "
                     f"{'none' if ok else err} | {check_peer(st)} | {r['wall']:.1f} | {r['mib']:.0f} |"
                 )
-            map_file, scen_file = MAPS[key]
-            wall, mem, out, code = run(
-                [
-                    sys.executable,
-                    str(Path(__file__).parent / "peer_mapf.py"),
-                    str(DATA / map_file),
-                    str(DATA / scen_file),
-                    str(k),
-                    str(args.time_limit),
-                ]
-            )
-            peer = json.loads(out.strip().splitlines()[-1]) if code == 0 else {"solved": False}
+            wall, mem, peer = run_peer(key, k, args.time_limit)
             if not peer.get("solved"):
                 print(f"| {path.stem} | {h} | pymapf cbs | unsolved | | | | | {wall:.1f} | {mem:.0f} |")
                 continue

@@ -121,3 +121,103 @@ def test_the_collisions_option_overrides_the_scenario(cli, write):
     shared = write(SWAP.format(mode="ignore", h=2, rows=1).replace("r2: s3", "r2: s1"), "shared.yaml")
     r = cli("solve", shared, "-e", "search", "--collisions", "avoid")
     assert r.code == 2 and "robots.r2: starts in s1, like r1" in r.err
+
+
+# -- the variants of the high level, the limits -------------------------------------------------
+VARIANTS = {
+    "plain": cbs.Variant(cardinal=False, bypass=False, disjoint=False),
+    "cardinal": cbs.Variant(cardinal=True, bypass=False, disjoint=False),
+    "bypass": cbs.Variant(cardinal=False, bypass=True, disjoint=False),
+    "disjoint": cbs.Variant(cardinal=False, bypass=False, disjoint=True),
+    "all": cbs.Variant(cardinal=True, bypass=True, disjoint=True),
+}
+_ORACLE: dict[int, float | None] = {}
+
+
+def _cbs_plan(problem, **options):
+    """Conflict-based search from the root (never the plain optimum first), its plan verified."""
+    from opaqueplan.engines.base import SolveOptions
+    from opaqueplan.plan import Plan
+    from opaqueplan.verify import verify
+
+    res = cbs.solve_cbs(problem, SolveOptions(**options), plain_first=False)
+    if res.paths is None:
+        return res, None
+    plan = Plan.from_paths(problem, problem.horizon, res.paths, res.twins, status=res.status, engine="search")
+    report = verify(problem, plan)
+    assert report.ok, report.errors
+    return res, plan
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_every_variant_matches_the_oracle_on_dense_robots(name, monkeypatch):
+    from .test_oracle import MAPF_SEEDS, oracle, random_mapf_problem
+
+    monkeypatch.setattr(cbs, "VARIANT", VARIANTS[name])
+    checked = branched = 0
+    for seed in MAPF_SEEDS:
+        problem = random_mapf_problem(seed)
+        if not problem.collisions:
+            continue
+        if seed not in _ORACLE:
+            _ORACLE[seed] = oracle(problem)
+        res, plan = _cbs_plan(problem)
+        if _ORACLE[seed] is None:
+            assert res.status == "infeasible", f"seed {seed}: {name} finds a plan the oracle does not"
+        else:
+            assert res.status == "optimal" and plan is not None, f"seed {seed}: {name} gives {res.status}"
+            assert plan.cost == _ORACLE[seed], f"seed {seed}: {name} gives {plan.cost}, the oracle {_ORACLE[seed]}"
+        checked += 1
+        branched += bool(res.stats.nodes)
+    assert checked >= 60 and branched >= 30
+
+
+def test_disjoint_splitting_keeps_the_positive_constraint_on_the_robot():
+    """A positive constraint puts the robot there (whatever role the combination gives it), the others not."""
+    from opaqueplan.engines.search.branching import Conflict, disjoint
+
+    p = swap("avoid", 4, rows=2)
+    x, must, others, ban = disjoint(Conflict("vertex", 0, 1, 3, 1), p)
+    assert (x, must, others, ban) == (0, {("at", 1, 3)}, {("cell", 1, 3)}, {("cell", 1, 3)})
+    x, must, others, ban = disjoint(Conflict("swap", 0, 1, 4, 1, 0), p)
+    assert must == {("at", 1, 4), ("at", 0, 3)} and ban == {("move", 0, 1, 4)}
+    assert others == {("move", 1, 0, 4), ("cell", 1, 4), ("cell", 0, 3)}
+    tables = cbs.Tables(p, 4)
+    cost, _ = tables.table(0, frozenset({("at", 3, 2)}))  # r1 in s4 at M_o1: the long way round
+    free, _ = tables.table(0, frozenset())
+    stuck, _ = tables.table(0, frozenset({("at", 3, 2), ("at", 1, 2)}))
+    assert cost.min() == 4 and free.min() == 2 and stuck.min() >= tables.model.inf
+
+
+def test_a_node_limit_returns_the_best_conflict_free_plan_with_its_bound(monkeypatch):
+    monkeypatch.setattr(cbs, "VARIANT", VARIANTS["plain"])
+    monkeypatch.setattr(cbs, "NODE_LIMIT", 4)
+    res, plan = _cbs_plan(swap("avoid", 4, rows=2))
+    # the robots must pass each other: the first conflict-free plan (6) is met before the bound (4) reaches it
+    assert res.status == "feasible" and plan.cost == 6 and res.stats.bound == 4 and res.stats.nodes == 4
+    assert res.stats.gap == pytest.approx(1 / 3)
+    plan = opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")
+    assert plan.status == "feasible" and plan.cost == 6 and plan.stats.bound == 4
+
+
+def test_a_clock_stopping_a_robot_program_returns_what_was_met(monkeypatch):
+    from opaqueplan import limits
+    from opaqueplan.engines.search import constrained
+
+    monkeypatch.setattr(cbs, "VARIANT", VARIANTS["plain"])
+    advance = constrained.ConstrainedDP.advance
+    calls = []
+
+    def stop_later(self, layers):  # the run's clock expires inside the tenth program
+        calls.append(1)
+        if len(calls) == 10:
+            raise limits.TimeUp()
+        advance(self, layers)
+
+    monkeypatch.setattr(constrained.ConstrainedDP, "advance", stop_later)
+    res, plan = _cbs_plan(swap("avoid", 4, rows=2))
+    assert res.status == "feasible" and plan.cost == 6 and res.stats.bound == 4
+    calls.clear()
+    monkeypatch.setattr(cbs, "NODE_LIMIT", 0)
+    with pytest.raises(LimitError, match="stopped"):
+        opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")

@@ -19,10 +19,15 @@ from its part of it:
 
 Every conflict-free plan satisfies one child's constraints, so the
 cheapest open node's cost is a lower bound and the first conflict-free
-node taken is optimal. Among children two improvements keep optimality:
-conflicts are chosen *cardinal first* (both children cost more), and a
-child with the parent's cost and fewer conflicts is *bypassed* into the
-parent (its plan adopted without branching).
+node taken is optimal. Three improvements keep optimality (:class:`Variant`):
+conflicts are chosen *cardinal first* (both children cost more), a child
+with the parent's cost and fewer conflicts is *bypassed* into the parent
+(its plan adopted without branching), and *disjoint splitting*
+(:mod:`.branching`) branches on whether one robot does its part of the
+conflict, the other robots then kept out of it. A child's robot program
+starts from its parent's at the first sub-step the new constraints touch
+(:meth:`.ConstrainedDP.fork`). A node or time limit returns the cheapest
+conflict-free plan met, with the cheapest open node's cost as its bound.
 
 Robot-specific atoms are exact in the combination step: a top-level
 clause about one robot only (``final(goal_r1, r1)``) filters that robot's
@@ -56,19 +61,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ... import limits
 from ...plan import SolveStats
 from ...problem import Problem
 from ...secrecy import plain_secret
 from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
 from ..base import EngineResult, SolveOptions, report_phase
+from .branching import Conflict, branches, conflicts, disjoint, satisfies
 from .combine import combine
-from .constrained import ConstrainedDP, ConstrainedObserverDP, Constraints
+from .constrained import ConstrainedDP, ConstrainedObserverDP, Constraints, first_step
 from .model import Model, compile_problem
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
 NODE_LIMIT = 200_000
-#: Robot programs kept for rebuilding paths; others are recomputed when needed.
-PROGRAM_CACHE = 48
+#: Bytes of robot programs kept for paths and as the start of their children's; others are recomputed.
+PROGRAM_BYTES = 384 << 20
+#: A robot's program under more constraints starts from a kept one at the sub-step where they differ.
+FORK = True
+#: A table with up to this many finite entries is checked path by path for constraints it already meets.
+ALIAS_ENTRIES = 4
 
 
 # -- the task split: one-robot clauses filter that robot, the rest is combined --------------
@@ -99,70 +110,6 @@ def final_cells(problem: Problem, clauses: list[Formula]) -> np.ndarray:
     return ok
 
 
-# -- conflicts, found apart from the verifier's ------------------------------------------------
-@dataclass(frozen=True)
-class _Conflict:
-    kind: str
-    a: int
-    b: int
-    k: int  # marking (vertex) or sub-step (swap, follow)
-    cell: int  # the shared cell (vertex), a's target (swap: a's source is `other`), the entered cell (follow)
-    other: int = -1
-
-
-def conflicts(paths: list[tuple[int, ...]], kinds: frozenset[str], first_only: bool = False) -> list[_Conflict]:
-    """Conflicts between real paths, earliest marking first (then robot order)."""
-    out: list[_Conflict] = []
-    if not kinds or len(paths) < 2:
-        return out
-    P = np.asarray(paths, dtype=np.int64)
-    R, L = P.shape
-    for k in range(L):
-        col = P[:, k]
-        if "vertex" in kinds:
-            order = np.argsort(col, kind="stable")
-            s = col[order]
-            for i in np.flatnonzero(s[1:] == s[:-1]):
-                out.append(_Conflict("vertex", int(order[i]), int(order[i + 1]), k, int(s[i])))
-                if first_only:
-                    return out
-        if k == 0:
-            continue
-        prev = P[:, k - 1]
-        moving = np.flatnonzero(prev != col)
-        if len(moving) < 2:
-            continue
-        if "swap" in kinds or "follow" in kinds:
-            leaving = {int(prev[r]): int(r) for r in moving}
-            for a in moving:
-                b = leaving.get(int(col[a]))
-                if b is None or b == a:
-                    continue
-                swap = int(col[b]) == int(prev[a])
-                if swap and "swap" in kinds:
-                    if a < b:
-                        out.append(_Conflict("swap", int(a), b, k, int(col[a]), int(prev[a])))
-                elif "follow" in kinds:
-                    out.append(_Conflict("follow", int(a), b, k, int(col[a]), int(prev[a])))
-                else:
-                    continue
-                if first_only:
-                    return out
-    return out
-
-
-def branches(c: _Conflict, problem: Problem) -> tuple[tuple[int, frozenset], tuple[int, frozenset]]:
-    """The two children of a conflict: (robot, constraint items) each."""
-    if c.kind == "vertex":
-        return (c.a, frozenset({("cell", c.cell, c.k)})), (c.b, frozenset({("cell", c.cell, c.k)}))
-    if c.kind == "swap":
-        return (c.a, frozenset({("move", c.other, c.cell, c.k)})), (c.b, frozenset({("move", c.cell, c.other, c.k)}))
-    nbrs = problem.workspace.neighbours[c.cell]
-    enter = frozenset(("move", x, c.cell, c.k) for x in nbrs)
-    leave = frozenset(("move", c.cell, y, c.k) for y in nbrs)
-    return (c.a, enter), (c.b, leave)
-
-
 # -- per-robot tables under constraints --------------------------------------------------------
 class Tables:
     """Each robot's least cost per atom set under a set of constraints, and the paths behind them."""
@@ -181,11 +128,15 @@ class Tables:
         # secret robots asked for more than the paper's notion run over the intruder's estimate
         self.strong = {j for j in self.secret if not plain_secret(problem, problem.robots[j])}
         self.tables: dict[tuple[int, frozenset], tuple[np.ndarray, np.ndarray]] = {}
+        # constraints whose table is that of fewer constraints (its paths already meet the rest)
+        self.alias: dict[tuple[int, frozenset], frozenset] = {}
         self.programs: OrderedDict[tuple[int, frozenset], ConstrainedDP] = OrderedDict()
+        self.sizes: dict[tuple[int, frozenset], int] = {}  # bytes of each kept program
         self.paths: dict[tuple[int, frozenset, int], tuple[list[int], list[int] | None]] = {}
         self.runs = 0
 
     def _program(self, j: int, cons: frozenset) -> ConstrainedDP:
+        cons = self.alias.get((j, cons), cons)
         key = (j, cons)
         dp = self.programs.get(key)
         if dp is not None:
@@ -195,13 +146,28 @@ class Tables:
         if j in self.strong:
             dp: ConstrainedDP | ConstrainedObserverDP = ConstrainedObserverDP(self.model, j, cons_)
         else:
-            dp = ConstrainedDP(self.model, j, j in self.secret, cons_)
+            base, k = self._base(j, cons)
+            dp = ConstrainedDP(self.model, j, j in self.secret, cons_) if base is None else base.fork(cons_, k - 1)
         dp.advance(2 * self.h)
         self.runs += 1
         self.programs[key] = dp
-        if len(self.programs) > PROGRAM_CACHE:
-            self.programs.popitem(last=False)
+        self.sizes[key] = _nbytes(dp)
+        while len(self.programs) > 1 and sum(self.sizes.values()) > PROGRAM_BYTES:  # the least recently used go
+            old, _ = self.programs.popitem(last=False)
+            del self.sizes[old]
         return dp
+
+    def _base(self, j: int, cons: frozenset) -> tuple[ConstrainedDP | None, int]:
+        """A kept program of robot j under fewer constraints that agrees with ``cons`` the longest,
+        and the first sub-step where they differ (a child's program starts from its parent's)."""
+        best: ConstrainedDP | None = None
+        k = 2 if FORK else 1 << 30  # forking at layer 0 or 1 saves nothing
+        for (i, c), dp in self.programs.items():
+            if i == j and type(dp) is ConstrainedDP and c < cons:
+                first = first_step(cons - c)
+                if first > k:
+                    best, k = dp, first
+        return best, k
 
     def table(self, j: int, cons: frozenset) -> tuple[np.ndarray, np.ndarray]:
         """(cost, end state) per atom set of robot j under ``cons``."""
@@ -227,15 +193,57 @@ class Tables:
         self.tables[key] = (cost, state)
         return cost, state
 
+    def same_table(self, j: int, cons: frozenset, more: frozenset) -> bool:
+        """Whether robot j's table under ``cons | more`` is its table under ``cons`` (then noted as such).
+
+        True when every finite entry's path already meets ``more``: extra constraints only remove
+        paths, so no cost can fall, and none rises since its path remains. Checked only for tables
+        with few finite entries (their paths are at hand).
+        """
+        key = (j, cons | more)
+        if key in self.tables:
+            return True  # computed already: the constraints cost nothing more
+        cost = self.table(j, cons)[0]
+        finite = np.flatnonzero(cost < self.model.inf)
+        if len(finite) > ALIAS_ENTRIES or not all(satisfies(self.path(j, cons, int(e))[0], more) for e in finite):
+            return False
+        self.tables[key] = self.tables[(j, cons)]
+        self.alias[key] = self.alias.get((j, cons), cons)
+        return True
+
     def path(self, j: int, cons: frozenset, entry: int) -> tuple[list[int], list[int] | None]:
-        key = (j, cons, entry)
+        key = (j, self.alias.get((j, cons), cons), entry)
         if key not in self.paths:
             state = int(self.table(j, cons)[1][entry])
             self.paths[key] = self._program(j, cons).path(2 * self.h, state)
         return self.paths[key]
 
 
+def _nbytes(dp: ConstrainedDP | ConstrainedObserverDP) -> int:
+    """About the memory a program holds: its arrays, its undo log and its index."""
+    arrays = [*vars(dp).values(), *(a for entry in dp.log for a in entry), *vars(dp.index).values()]
+    return sum(a.nbytes for a in arrays if isinstance(a, np.ndarray))
+
+
 # -- the high level ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Variant:
+    """The improvements the high level uses; each keeps optimality (see the module docstring).
+
+    ``cardinal``: branch on a cardinal conflict among the first few; ``bypass``: adopt a child's
+    plan as cheap as its parent's with fewer conflicts; ``disjoint``: split on one robot doing its
+    part of the conflict or not. The default is what measured fastest (``benchmarks/bench_cbs.py``).
+    """
+
+    cardinal: bool = True
+    bypass: bool = True
+    disjoint: bool = False
+
+
+#: The variant :func:`solve_cbs` uses.
+VARIANT = Variant()
+
+
 @dataclass(order=True)
 class _Node:
     cost: float
@@ -244,39 +252,72 @@ class _Node:
     cons: tuple[frozenset, ...] = field(compare=False)
     source: list[tuple[frozenset, int]] = field(compare=False)  # per robot: the constraints and entry of its path
     paths: list[tuple[int, ...]] = field(compare=False)
-    found: list[_Conflict] = field(compare=False)
+    found: list[Conflict] = field(compare=False)
 
 
 class CBS:
     """Best-first search over constraint trees; see the module docstring."""
 
-    def __init__(self, problem: Problem, h: int, options: SolveOptions) -> None:
+    def __init__(self, problem: Problem, h: int, options: SolveOptions, variant: Variant | None = None) -> None:
         self.problem = problem
         self.h = h
         self.kinds = problem.collisions
+        self.variant = variant or VARIANT
         self.tables = Tables(problem, h)
         self.deadline = None if options.time_limit is None else time.perf_counter() + options.time_limit
         self.seq = itertools.count()
         self.expanded = 0
+        self.generated = 0
+        self.best: _Node | None = None  # the cheapest conflict-free node met, not yet proved optimal
+        self.no_atoms = len(self.tables.model.truth) == 1  # only one-robot clauses: costs simply add up
 
     def _node(self, cons: tuple[frozenset, ...]) -> _Node | None:
+        self.generated += 1
         tabs = [self.tables.table(j, c)[0] for j, c in enumerate(cons)]
-        cost, entries = combine(tabs, self.tables.model.truth, self.tables.model.inf)
+        inf = self.tables.model.inf
+        if self.no_atoms:
+            if not self.tables.model.truth[0] or any(t[0] >= inf for t in tabs):
+                return None
+            cost, entries = float(sum(float(t[0]) for t in tabs)), [0] * len(tabs)
+        else:
+            cost, entries = combine(tabs, self.tables.model.truth, inf)
         if not np.isfinite(cost):
             return None
         paths = [tuple(self.tables.path(j, c, e)[0]) for j, (c, e) in enumerate(zip(cons, entries))]
         found = conflicts(paths, self.kinds)
-        return _Node(cost, len(found), next(self.seq), cons, list(zip(cons, entries)), paths, found)
+        node = _Node(cost, len(found), next(self.seq), cons, list(zip(cons, entries)), paths, found)
+        if not found and (self.best is None or cost < self.best.cost):
+            self.best = node
+        return node
 
-    def _choose(self, node: _Node) -> tuple[_Conflict, list[_Node | None]]:
-        """The conflict to branch on, cardinal ones first, and its children."""
-        best: tuple[int, _Conflict, list[_Node | None]] | None = None
-        for c in node.found[:8]:  # the earliest few: a cardinal one among them is usually found
-            kids = []
+    def _split(self, node: _Node, c: Conflict) -> list[tuple[frozenset, ...]]:
+        """The constraints of the two children of ``node`` on conflict ``c``."""
+        if not self.variant.disjoint:
+            out = []
             for j, items in branches(c, self.problem):
                 cons = list(node.cons)
                 cons[j] = cons[j] | items
-                kids.append(self._node(tuple(cons)))
+                out.append(tuple(cons))
+            return out
+        x, must, others, ban = disjoint(c, self.problem)
+        yes, no = list(node.cons), list(node.cons)
+        yes[x] = yes[x] | must
+        self.tables.same_table(x, node.cons[x], must - node.cons[x])  # x's plan does its part already
+        no[x] = no[x] | ban
+        for y, path in enumerate(node.paths):
+            if y == x:
+                continue
+            # a robot in the way replans; the others take the bans where their table stays the same
+            more = others - node.cons[y]
+            if more and (not satisfies(path, more) or self.tables.same_table(y, node.cons[y], more)):
+                yes[y] = node.cons[y] | more
+        return [tuple(yes), tuple(no)]
+
+    def _choose(self, node: _Node) -> tuple[Conflict, list[_Node | None]]:
+        """The conflict to branch on (cardinal ones first, if asked) and its children."""
+        best: tuple[int, Conflict, list[_Node | None]] | None = None
+        for c in node.found[: 8 if self.variant.cardinal else 1]:  # a cardinal one is usually among the first
+            kids = [self._node(cons) for cons in self._split(node, c)]
             rises = sum(k is None or k.cost > node.cost + 1e-9 for k in kids)
             if best is None or rises > best[0]:
                 best = (rises, c, kids)
@@ -285,39 +326,58 @@ class CBS:
         assert best is not None
         return best[1], best[2]
 
+    def _stop(self) -> bool:
+        return (
+            self.expanded >= NODE_LIMIT
+            or limits.expired()
+            or (self.deadline is not None and time.perf_counter() > self.deadline)
+        )
+
     def run(self) -> tuple[str, _Node | None, float]:
-        """(status, conflict-free node or None, lower bound)."""
-        root = self._node(tuple(frozenset() for _ in self.problem.robots))
-        if root is None:
-            return "infeasible", None, np.inf
-        heap = [root]
-        best: _Node | None = None  # the cheapest conflict-free node met, not yet proved optimal
-        while heap:
-            node = heapq.heappop(heap)
-            if not node.found:
-                return "optimal", node, node.cost
-            if self.expanded >= NODE_LIMIT or (self.deadline is not None and time.perf_counter() > self.deadline):
-                return ("feasible", best, node.cost) if best is not None else ("time_limit", None, node.cost)
-            self.expanded += 1
-            _, kids = self._choose(node)
-            for k in kids:
-                if k is not None and not k.found and (best is None or k.cost < best.cost):
-                    best = k
-            # bypass: a child as cheap as its parent with fewer conflicts lends the parent its plan, which
-            # meets the parent's constraints at the parent's (least) cost; the parent is then searched again
-            bypass = [
-                k for k in kids if k is not None and k.cost <= node.cost + 1e-9 and k.n_conflicts < node.n_conflicts
-            ]
-            if bypass:
-                k = min(bypass, key=lambda k: k.n_conflicts)
-                heapq.heappush(
-                    heap, _Node(node.cost, k.n_conflicts, next(self.seq), node.cons, k.source, k.paths, k.found)
-                )
-                continue
-            for k in kids:
-                if k is not None:
-                    heapq.heappush(heap, k)
-        return "infeasible", None, np.inf
+        """(status, conflict-free node or None, lower bound).
+
+        A node or time limit (or a signal) stops the search with the cheapest conflict-free
+        plan met so far (status ``feasible``) and the cheapest open node's cost as bound.
+        """
+        bound = 0.0
+        with limits.polled():  # the clock is polled here: a stop returns the best plan met
+            try:
+                root = self._node(tuple(frozenset() for _ in self.problem.robots))
+                if root is None:
+                    return "infeasible", None, np.inf
+                heap = [root]
+                while heap:
+                    node = heapq.heappop(heap)
+                    bound = node.cost
+                    if not node.found:
+                        return "optimal", node, node.cost
+                    if self._stop():
+                        break
+                    self.expanded += 1
+                    _, kids = self._choose(node)
+                    # bypass: a child as cheap as its parent with fewer conflicts lends the parent its plan,
+                    # which meets the parent's constraints at the parent's (least) cost; the parent is then
+                    # searched again
+                    bypass = [
+                        k for k in kids
+                        if k is not None and k.cost <= node.cost + 1e-9 and k.n_conflicts < node.n_conflicts
+                    ]
+                    if bypass and self.variant.bypass:
+                        k = min(bypass, key=lambda k: k.n_conflicts)
+                        heapq.heappush(
+                            heap, _Node(node.cost, k.n_conflicts, next(self.seq), node.cons, k.source, k.paths, k.found)
+                        )
+                        continue
+                    for k in kids:
+                        if k is not None:
+                            heapq.heappush(heap, k)
+                else:
+                    return "infeasible", None, np.inf
+            except (limits.TimeUp, limits.Interrupted):
+                pass  # stopped inside a robot program: what was met so far stands
+        if self.best is not None:
+            return "feasible", self.best, min(bound, self.best.cost)
+        return "time_limit", None, bound
 
 
 def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search", plain_first: bool = True) -> EngineResult:
@@ -339,7 +399,10 @@ def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search", pla
     build = time.perf_counter() - t0
     status, node, bound = search.run()
     elapsed = time.perf_counter() - t0 - build
-    notes = (f"conflict-based search: {search.expanded} nodes expanded, {search.tables.runs} robot programs run",)
+    notes = (
+        f"conflict-based search: {search.expanded} nodes expanded, {search.generated} generated, "
+        f"{search.tables.runs} robot programs run",
+    )
     gap = None
     if node is not None and status == "feasible" and np.isfinite(bound):
         gap = (node.cost - bound) / max(abs(node.cost), 1e-9)

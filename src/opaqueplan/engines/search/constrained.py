@@ -9,7 +9,9 @@ only where constraints are*: the two sub-steps after a constrained marking
 relax every live state (the banned states are reached again from all their
 neighbours, the banned moves are taken again two sub-steps later), and the
 frontier rule holds again from there on. Tables are read off the costs of
-the last layer, since costs may have risen on the way.
+the last layer, since costs may have risen on the way. A *positive*
+constraint (in cell c at marking k) bans every other cell at k, by the
+same means.
 
 Examples
 --------
@@ -25,6 +27,7 @@ Examples
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -37,27 +40,33 @@ from .programs import RobotDP
 
 @dataclass(frozen=True)
 class Constraints:
-    """A robot's constraints: ``cells[k]`` banned at marking k, ``moves[k]`` (a, b) banned in sub-step k."""
+    """A robot's constraints: ``cells[k]`` banned at marking k, ``moves[k]`` (a, b) banned in sub-step k,
+    and ``at[k]`` the cells the robot must be in at marking k (a positive constraint: all of them, so
+    two different ones leave no path)."""
 
     cells: dict[int, frozenset[int] | set[int]] = field(default_factory=dict)
     moves: dict[int, frozenset[tuple[int, int]] | set[tuple[int, int]]] = field(default_factory=dict)
+    at: dict[int, frozenset[int] | set[int]] = field(default_factory=dict)
 
     @classmethod
     def of(cls, items: Iterable[tuple]) -> Constraints:
-        """From items ``("cell", c, k)`` and ``("move", a, b, k)``."""
+        """From items ``("cell", c, k)``, ``("move", a, b, k)`` and ``("at", c, k)``."""
         cells: dict[int, set[int]] = {}
         moves: dict[int, set[tuple[int, int]]] = {}
+        at: dict[int, set[int]] = {}
         for it in items:
             if it[0] == "cell":
                 cells.setdefault(it[2], set()).add(it[1])
+            elif it[0] == "at":
+                at.setdefault(it[2], set()).add(it[1])
             else:
                 moves.setdefault(it[3], set()).add((it[1], it[2]))
-        return cls(cells, moves)
+        return cls(cells, moves, at)
 
     def full_steps(self) -> set[int]:
         """Sub-steps that must relax every live state: the two after each constrained marking or move."""
         out: set[int] = set()
-        for k in (*self.cells, *self.moves):
+        for k in (*self.cells, *self.moves, *self.at):
             out.update((k + 1, k + 2))
         return out
 
@@ -75,6 +84,8 @@ class _Constrained:
             k: np.array(sorted(a * n + b for a, b in ms), dtype=np.int64) for k, ms in constraints.moves.items()
         }
         self.cell_sets = {k: np.array(sorted(cs), dtype=np.int64) for k, cs in constraints.cells.items()}
+        # a positive constraint bans every other cell; two different required cells ban all of them
+        self.at_cell = {k: next(iter(cs)) if len(cs) == 1 else -1 for k, cs in constraints.at.items()}
 
     def _record(self, states: np.ndarray) -> None:
         pass  # the running tables assume costs never rise; tables come from the last layer instead
@@ -94,11 +105,15 @@ class _Constrained:
 
     def _live_banned(self, k: int) -> np.ndarray:
         """The states with a cost whose real cell is banned at marking k."""
-        cells = self.cell_sets.get(k)
-        if cells is None:
+        cells, at = self.cell_sets.get(k), self.at_cell.get(k)
+        if cells is None and at is None:
             return np.zeros(0, dtype=np.int64)
         M = self.M
-        pairs = np.flatnonzero(np.isin(self.index.real, cells))
+        real = self.index.real
+        out = np.zeros(len(real), dtype=bool) if cells is None else np.isin(real, cells)
+        if at is not None:
+            out |= real != at
+        pairs = np.flatnonzero(out)
         states = (pairs[:, None] * M + np.arange(M)).ravel()
         return states[self.V[states] < self.m.inf]
 
@@ -139,6 +154,34 @@ class ConstrainedDP(_Constrained, RobotDP):
     def __init__(self, model: Model, robot: int, secret: bool, constraints: Constraints) -> None:
         RobotDP.__init__(self, model, [robot], secret)
         self._setup(model, constraints)
+
+    def fork(self, constraints: Constraints, layer: int) -> ConstrainedDP:
+        """A copy of this program at ``layer``, to advance under ``constraints`` from there.
+
+        Exact when ``constraints`` agree with this program's on every marking and sub-step up
+        to ``layer``: the run up to that layer is then the same. Arrays that later sub-steps
+        write into are copied; the logs of earlier sub-steps are never written again and are shared.
+        """
+        new = copy.copy(self)
+        index = copy.copy(self.index)
+        if index.dense:
+            index.pos = index.pos.copy()
+        if hasattr(index, "_buf"):
+            count = len(index.codes)
+            index._buf = [b.copy() for b in index._buf]
+            index.codes, index.slot, index.real, index.twin = (b[:count] for b in index._buf)
+        new.index = index
+        new.V = self.costs_at(layer)
+        new._mark = np.zeros(len(new.V), dtype=bool)
+        new._scratch = np.zeros(len(new.V), dtype=self.m.dtype)
+        new.log, new.changed, new.layer = self.log[:layer], self.changed[:layer], layer
+        new._setup(self.m, constraints)
+        return new
+
+
+def first_step(items: Iterable[tuple]) -> int:
+    """The earliest sub-step that constraint items act on (a marking k is set by sub-step k)."""
+    return min((it[3] if it[0] == "move" else it[2] for it in items), default=1 << 30)
 
 
 class ConstrainedObserverDP(_Constrained, ObserverDP):

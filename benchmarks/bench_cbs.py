@@ -1,0 +1,183 @@
+"""Benchmark: conflict-based search on instances that need a lot of branching, and its ablation.
+
+Instances (scenario files written to ``benchmarks/data/scenarios/``), all
+``collisions: avoid`` and robots from MovingAI ``.scen`` files:
+
+* MAPF (``task: goals``, every cell observable, no secrets, h = the longest
+  shortest path + 8): random-32-32-10 with 30 to 60 agents, the
+  warehouse's aisles with 30 and 40, the maze's two-cell corridors with 4 to 10;
+* secret: the same MAPF instances with the first 5 robots secret (each must
+  also be hidden from the intruder), and the paper-shaped team task of
+  ``bench_mapf.py`` (20 robots, 5 secret, h = 40) on random-32-32-10.
+
+Each run is a whole fresh ``opaqueplan solve`` process (its peak memory is
+the child's max RSS) with one variant of the high level: ``plain`` (first
+conflict, standard split), ``+cardinal`` (a cardinal conflict among the
+first 8), ``+bypass``, ``+disjoint`` (disjoint splitting) and ``all``. The
+variant is set inside the child (``--child``); it is no option of the
+command line. pymapf's CBS (the ``bench`` extra) runs on the MAPF rows.
+
+Usage::
+
+    python benchmarks/bench_cbs.py                     # every instance, the default variant, the peer
+    python benchmarks/bench_cbs.py --ablation          # every variant side by side
+    python benchmarks/bench_cbs.py --only k40 --time-limit 60
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_mapf import MAPS, _agents, _distance, _mask, run_peer, secret_instance, solve_args  # noqa: E402
+from bench_search import _write, run  # noqa: E402
+
+MAPF = [
+    ("random-32-32-10", 30),
+    ("random-32-32-10", 40),
+    ("random-32-32-10", 50),
+    ("random-32-32-10", 60),
+    ("warehouse", 30),
+    ("warehouse", 40),
+    ("maze", 4),
+    ("maze", 6),
+    ("maze", 8),
+    ("maze", 10),
+]
+SECRET = [("random-32-32-10", 30), ("warehouse", 30)]
+VARIANTS = {
+    "plain": {"cardinal": False, "bypass": False, "disjoint": False},
+    "+cardinal": {"cardinal": True, "bypass": False, "disjoint": False},
+    "+bypass": {"cardinal": False, "bypass": True, "disjoint": False},
+    "+disjoint": {"cardinal": False, "bypass": False, "disjoint": True},
+    "all": {"cardinal": True, "bypass": True, "disjoint": True},
+}
+
+
+def mapf_instance(key: str, k: int, secret: int = 0) -> tuple[Path, int]:
+    """The first k agents of the map's .scen file with their goals; the first ``secret`` robots secret."""
+    map_file, scen_file = MAPS[key]
+    mask = _mask(map_file)
+    h = max(_distance(mask, s, g) for s, g in _agents(scen_file, k)) + 8
+    name = f"mapf-{key}-k{k}" + (f"-s{secret}" if secret else "")
+    security = (
+        "security: {secret: [" + ", ".join(f"r{i + 1}" for i in range(secret)) + "], hide: final}\n" if secret else ""
+    )
+    text = (
+        f"name: {name}\nworkspace: {{map: ../{map_file}}}\nobservation: {{labels: column}}\n"
+        f"robots: {{from_scen: ../{scen_file}, count: {k}, goals: true}}\ntask: goals\n"
+        f"{security}collisions: avoid\nhorizon: {h}\n"
+    )
+    return _write(name, text).path, h
+
+
+def child(variant: str, argv: list[str]) -> None:
+    """Run the command line in this process with the high level's ``variant``."""
+    from opaqueplan.cli import main as cli_main
+    from opaqueplan.engines.search import cbs
+
+    cbs.VARIANT = cbs.Variant(**VARIANTS[variant])
+    sys.argv = ["opaqueplan", *argv]
+    cli_main()
+
+
+def ours(path: Path, variant: str | None, limit: float) -> dict:
+    out_json = Path(tempfile.gettempdir()) / f"{path.stem}.cbs.plan.json"  # outside the repository
+    out_json.unlink(missing_ok=True)
+    args = solve_args(path, "search", out_json, limit)
+    cmd = (
+        [sys.executable, __file__, "--child", variant, "--", *args]
+        if variant
+        else [sys.executable, "-m", "opaqueplan.cli", *args]
+    )
+    wall, mem, out, code = run(cmd)
+    res = {
+        "wall": wall,
+        "mib": mem,
+        "code": code,
+        "status": f"exit {code}",
+        "cost": "",
+        "nodes": "",
+        "gen": "",
+        "runs": "",
+    }
+    if code == 0:
+        plan = json.loads(out_json.read_text())
+        res.update(cost=f"{plan['cost']:g}", status=plan["status"])
+        stats = plan.get("stats") or {}
+        res["nodes"] = stats.get("nodes", 0) or 0
+        for note in stats.get("notes", []):
+            if note.startswith("conflict-based search:"):
+                words = note.split()
+                res["gen"] = words[words.index("generated,") - 1]
+                res["runs"] = words[words.index("robot") - 1]
+            if "has no conflict" in note:
+                res["nodes"] = 0
+        if plan["status"] != "optimal" and stats.get("bound") is not None:
+            res["status"] += f" (bound {stats['bound']:g})"
+    return res
+
+
+def peer(key: str, k: int, limit: float) -> dict:
+    wall, mem, got = run_peer(key, k, limit)
+    if not got.get("solved"):
+        return {"wall": wall, "mib": mem, "status": "unsolved", "cost": "", "nodes": got.get("expansions", "")}
+    moves = sum(sum(p[t] != p[t - 1] for t in range(1, len(p))) for p in got["paths"].values())
+    return {
+        "wall": wall,
+        "mib": mem,
+        "status": "optimal (SOC)",
+        "cost": f"{moves} moves, SOC {got['sum_of_costs']}",
+        "nodes": got.get("expansions", ""),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--ablation", action="store_true", help="every variant of the high level side by side")
+    ap.add_argument("--only", default=None, help="instances whose name contains this")
+    ap.add_argument("--time-limit", type=float, default=120.0)
+    ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("rest", nargs=argparse.REMAINDER)
+    args = ap.parse_args()
+    if args.child:
+        child(args.child, [a for a in args.rest if a != "--"])
+        return 0
+    rows: list[tuple[Path, str | None]] = []
+    for key, k in MAPF:
+        rows.append((mapf_instance(key, k)[0], key if key else None))
+    for key, k in SECRET:
+        rows.append((mapf_instance(key, k, secret=5)[0], None))
+    rows.append((secret_instance(), None))
+    variants: list[str | None] = list(VARIANTS) if args.ablation else [None]
+    print("| instance | planner | status | cost | nodes expanded | generated | programs | wall s | MiB |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|")
+    for path, key in rows:
+        if args.only and args.only not in path.stem:
+            continue
+        for v in variants:
+            r = ours(path, v, args.time_limit)
+            print(
+                f"| {path.stem} | search {v or 'default'} | {r['status']} | {r['cost']} | {r['nodes']} | "
+                f"{r['gen']} | {r['runs']} | {r['wall']:.1f} | {r['mib']:.0f} |",
+                flush=True,
+            )
+        if key and not args.no_peer:
+            k = int(path.stem.rsplit("-k", 1)[1])
+            r = peer(key, k, args.time_limit)
+            print(
+                f"| {path.stem} | pymapf cbs | {r['status']} | {r['cost']} | {r['nodes']} | | | {r['wall']:.1f} | "
+                f"{r['mib']:.0f} |",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,7 @@
+name: mapf-maze-k6
+workspace: {map: ../maze-32-32-2.map}
+observation: {labels: column}
+robots: {from_scen: ../maze-32-32-2-even-10.scen, count: 6, goals: true}
+task: goals
+collisions: avoid
+horizon: 109

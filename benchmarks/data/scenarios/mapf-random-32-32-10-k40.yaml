@@ -1,0 +1,7 @@
+name: mapf-random-32-32-10-k40
+workspace: {map: ../random-32-32-10.map}
+observation: {labels: column}
+robots: {from_scen: ../random-32-32-10-random-1.scen, count: 40, goals: true}
+task: goals
+collisions: avoid
+horizon: 61
