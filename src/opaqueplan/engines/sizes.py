@@ -6,10 +6,12 @@ instances (see docs/semantics.md, "Limits"):
 * ``search``: about 3 bytes per state of :func:`search_states` (the
   horizon-aware count of (cell, twin cell, visit atoms) states) plus the
   interpreter's 60 MB;
-* ``ilp``: about 300 bytes per column of :func:`ilp_columns` (time-expanded
-  arcs of every flow, ``k - 1`` twin flows per secret robot; 3 to 5 times
-  the columns the model really has), the
-  model being built and HiGHS's copy of it;
+* ``ilp``: about ``PER_ILP_COLUMN`` bytes per column of :func:`ilp_columns`
+  (the arcs of every flow between the nodes the reachability sweeps keep,
+  counted without building anything: exact for the non-secret robots,
+  an upper estimate for secret robots and their ``k - 1`` twins), for the model,
+  its collision and task rows, the LP guidance's second model and
+  HiGHS's copies;
 * ``paper-ilp``: about 400 bytes per column of ILP (10), whose
   4kh(n + m) + 2k columns are known exactly.
 
@@ -35,11 +37,10 @@ import os
 
 from ..errors import LimitError, ScenarioError
 from ..problem import Problem
-from ..spec import atoms
 
 BASE = 60 * 2**20  # the interpreter with numpy, scipy and the model's code
 PER_STATE = 3
-PER_ILP_COLUMN = 300
+PER_ILP_COLUMN = 1300
 PER_PAPER_COLUMN = 400
 #: ``horizon: auto`` is scanned up to this horizon when a scenario gives no ``max_horizon``.
 SCAN_HORIZON = 64
@@ -72,19 +73,10 @@ def search_states(problem: Problem) -> int:
 
 
 def ilp_columns(problem: Problem) -> int:
-    """An upper estimate of the compact ILP's columns: 2h layers of waits and moves per flow.
+    """An upper estimate of the compact ILP's columns, from the reachability sweeps (see ``ilp.size``)."""
+    from .ilp.size import column_count
 
-    The non-secret robots share one flow; each secret robot has its own and
-    its twin's, or its ``k - 1`` twins' under stronger secrecy; visit states double them.
-    """
-    h = _horizon(problem)
-    net = problem.net
-    arcs = int((net.n_places + net.n_transitions) * _reach(problem, h))
-    twins = sum(max(1, problem.secrecy_of(s).k - 1) for s in problem.secret)
-    flows = (1 if len(problem.secret) < problem.n_robots else 0) + len(problem.secret) + twins
-    # visit states multiply the nodes by up to 8, but few of them are reachable: twice, measured
-    visits = 2 if any(a.kind == "visit" for a in atoms(problem.task)) else 1
-    return 2 * h * arcs * max(flows, 1) * visits
+    return column_count(problem if problem.horizon else problem.replace(horizon=_horizon(problem)))
 
 
 def paper_ilp_columns(problem: Problem) -> int:

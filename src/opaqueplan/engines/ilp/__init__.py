@@ -142,8 +142,11 @@ class CompactILP:
             report_phase(options, "ilp: a warm start from the search engine")
         found, search_note = _search_plan(problem, options) if self.warm_start else (None, "")
         report_phase(options, f"ilp: building the model for h = {problem.horizon}")
+        cap = found.cost if found is not None and found.paths is not None else None
         try:
-            model = formulate(problem)
+            model = formulate(problem, cost_cap=cap)
+            if cap is not None and _warm_start(problem, model, found)[0] is None:
+                model = formulate(problem)  # the plan does not meet the model's rows: its cost bounds nothing
         except (limits.TimeUp, limits.Interrupted):
             if found is None:
                 raise

@@ -40,6 +40,7 @@ from .twins import TWIN_MODELS, add_secret_robots
 def formulate(
     problem: Problem, twin_model: str = "auto", visit_states: int = MAX_TRACKED,
     pair_keep: dict[int, list[np.ndarray]] | None = None, same: ILPModel | None = None,
+    cost_cap: float | None = None,
 ) -> ILPModel:
     """Build the compact flow MILP of ``problem`` at ``problem.horizon``.
 
@@ -56,7 +57,9 @@ def formulate(
     ``pair_keep`` gives secret robots (by index) the pair model restricted to
     the arcs of a mask per layer (see :func:`~.guidance.pair_arc_bounds`);
     ``same``, a model of the same problem, lends its pair sweeps (most of the
-    build time).
+    build time). ``cost_cap``, the cost of a plan known to meet every row,
+    drops the nodes of the merged and named flows that lie on no plan that
+    cheap (:func:`~.flows.flow_layers`): the optimum stays, the model shrinks.
     """
     if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
         raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
@@ -66,6 +69,7 @@ def formulate(
         raise EngineError("engine ilp: needs a fixed horizon")
     covers, no_final, rest, trivially_false = split_clauses(problem)
     asm = _assembly(problem, no_final, visit_groups(problem, covers, visit_states))
+    asm.cost_cap = cost_cap
     if trivially_false:
         asm.fail("the task is the constant false")
     limits.check()  # the build gives up once the run's time is spent or a signal came
@@ -79,7 +83,7 @@ def formulate(
     limits.check()
     add_task_rows(asm, covers, rest)
     limits.check()
-    return _finish(asm, {"twin_model": twin_model, "visit_states": visit_states})
+    return _finish(asm, {"twin_model": twin_model, "visit_states": visit_states, "cost_cap": cost_cap})
 
 
 def build(problem: Problem) -> MILP:

@@ -97,6 +97,13 @@ class Assembly:
     # collision switches (capacity.py): (switch columns, arc columns, the switch of each arc) per block
     switches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     reason: str | None = None  # why there is provably no plan (the first found)
+    # the cost of a known plan: flows keep only nodes on trajectories that can be part of a plan this cheap
+    cost_cap: float | None = None
+    least: np.ndarray | None = None  # per robot, its least cost alone (flows.least_costs)
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self.problem.weights
 
     @property
     def h2(self) -> int:

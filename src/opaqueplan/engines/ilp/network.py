@@ -89,6 +89,38 @@ def sweep(moves: Moves, start: np.ndarray, allowed: np.ndarray, final_ok: np.nda
     return keep  # type: ignore[return-value]
 
 
+def cost_sweep(
+    moves: Moves, weights: np.ndarray, start_cost: np.ndarray, allowed: np.ndarray, final_ok: np.ndarray, h2: int,
+    backward: bool = True,
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Least costs per layer: from the starts to each node (``start_cost``: inf where no start), and from
+    each node to an admissible final cell (empty lists with ``backward=False``).
+
+    ``fwd[s] + bwd[s]`` is the cheapest trajectory through (s, cell); both are
+    inf where :func:`sweep` drops the node. Waits cost nothing.
+    """
+    fwd = [np.asarray(start_cost, dtype=float)]
+    for s in range(1, h2 + 1):
+        limits.check()
+        ts = moves.parity(s)
+        nxt = fwd[-1].copy()
+        np.minimum.at(nxt, moves.dst[ts], fwd[-1][moves.src[ts]] + weights[ts])
+        nxt[~allowed] = np.inf
+        fwd.append(nxt)
+    if not backward:
+        return fwd, []
+    bwd = [np.where(final_ok & allowed, 0.0, np.inf)]
+    for s in range(h2, 0, -1):
+        limits.check()
+        ts = moves.parity(s)
+        prev = bwd[0].copy()
+        np.minimum.at(prev, moves.src[ts], bwd[0][moves.dst[ts]] + weights[ts])
+        if s > 1:
+            prev[~allowed] = np.inf
+        bwd.insert(0, prev)
+    return fwd, bwd
+
+
 def pad(values: np.ndarray, fill: float) -> np.ndarray:
     """``values`` with ``fill`` appended, so that index -1 ("no transition") reads ``fill``."""
     return np.append(values, fill)

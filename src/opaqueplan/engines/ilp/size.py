@@ -1,0 +1,90 @@
+"""The compact ILP's size before it is built: its columns, counted on the reachability sweeps alone.
+
+The merged and named flows are counted exactly (the arcs between the
+nodes :func:`~.network.sweep` keeps, times the visit states reachable at
+each arc's source, as :func:`~.flows.add_state_flow` builds them). A secret
+robot is counted as its real flow plus one twin flow per twin, each swept
+on its own (the pair sweep the model uses keeps fewer), or the pair model
+where ``auto`` could take it. No cost cap is assumed: the estimate is the
+largest model a run can build.
+
+Examples
+--------
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.engines.ilp.formulate import formulate
+>>> p = paper_problem(secret=())
+>>> column_count(p) >= formulate(p).milp.n_cols
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import limits
+from ...problem import Problem
+from .flows import own_final_cells
+from .formulate import _assembly
+from .model import Assembly
+from .network import layer_arcs, sweep
+from .task import MAX_TRACKED, split_clauses, visit_groups
+from .twins import PAIR_FACTOR, PAIR_MAX_ARCS
+
+PAIR_STATES = 2  # visit states multiply a pair flow's arcs by about this much (measured: 1.4-1.8)
+
+
+def column_count(problem: Problem) -> int:
+    """An upper estimate of the columns ``formulate(problem)`` builds (``problem.horizon`` must be set)."""
+    covers, no_final, _, _ = split_clauses(problem)
+    asm = _assembly(problem, no_final, visit_groups(problem, covers, MAX_TRACKED))
+    n = asm.n
+    total = 0
+    if asm.merged:
+        start = np.zeros(n, dtype=bool)
+        start[[problem.starts[j] for j in asm.merged]] = True
+        total += _arcs(asm, sweep(asm.moves, start, asm.allowed, asm.final_ok, asm.h2), True)
+    for j in asm.named:
+        total += _arcs(asm, _robot_layers(asm, j), True)
+    for j in problem.secret_index:
+        real = _arcs(asm, _robot_layers(asm, j), True)
+        if problem.hide == "initial":
+            twin_start = np.ones(n, dtype=bool)
+            twin_start[problem.starts[j]] = False
+        else:
+            twin_start = _one(n, problem.starts[j])
+        ok = np.ones(n, dtype=bool)
+        twin = _arcs(asm, sweep(asm.moves, twin_start, ok, ok, asm.h2), False)
+        n_twins = max(1, problem.secrecy_of(problem.robots[j]).k - 1)
+        split = real + n_twins * twin
+        total += max(split, min(int(PAIR_FACTOR * split), PAIR_STATES * PAIR_MAX_ARCS))
+    return total
+
+
+def _one(n: int, cell: int) -> np.ndarray:
+    out = np.zeros(n, dtype=bool)
+    out[cell] = True
+    return out
+
+
+def _robot_layers(asm: Assembly, j: int) -> list[np.ndarray]:
+    return sweep(asm.moves, _one(asm.n, asm.problem.starts[j]), asm.allowed, own_final_cells(asm, j), asm.h2)
+
+
+def _arcs(asm: Assembly, layers: list[np.ndarray], real: bool) -> int:
+    """The columns of a flow on ``layers``: one per arc, or per arc and visit state on a real flow."""
+    total = 0
+    states = real and bool(asm.tracked)
+    if states:
+        reach = np.zeros((asm.n, 1 << len(asm.tracked)), dtype=bool)
+        reach[layers[0], 0] = True
+    for s in range(1, len(layers)):
+        limits.check()
+        a, c, _ = layer_arcs(asm.moves, s, layers[s - 1], layers[s])
+        if not states:
+            total += len(a)
+            continue
+        arc_i, m = np.nonzero(reach[a])
+        total += len(arc_i)
+        reach = np.zeros_like(reach)
+        reach[c[arc_i], m | asm.bits[c[arc_i]]] = True
+    return total

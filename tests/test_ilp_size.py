@@ -1,0 +1,85 @@
+"""The compact ILP's size: per-robot goals and a known plan's cost prune its flows; the estimate counts them first."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import opaqueplan
+from opaqueplan.engines.ilp import formulate
+from opaqueplan.engines.ilp.size import column_count
+from opaqueplan.milp import AUX
+from opaqueplan.observation import ObservationModel
+from opaqueplan.problem import Problem
+from opaqueplan.solvers import SolverOptions, get_backend
+from opaqueplan.spec import parse
+from opaqueplan.workspace import Workspace
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "data" / "scenarios"
+
+
+def goals_problem(seed: int, secret: tuple[str, ...] = (), collisions: str = "avoid") -> Problem:
+    """Four robots on a 6x6 grid with one goal cell each, and a visit for the team."""
+    rng = np.random.default_rng(seed)
+    ws = Workspace.grid(6, 6, {(2, 2), (3, 2)})
+    cells = list(ws.cells)
+    picks = rng.choice(len(cells), size=9, replace=False)
+    robots = {f"r{i + 1}": cells[picks[i]] for i in range(4)}
+    regions = {f"goal_r{i + 1}": [cells[picks[4 + i]]] for i in range(4)} | {"V": [cells[picks[8]]]}
+    task = " & ".join(f"final(goal_r{i + 1}, r{i + 1})" for i in range(4)) + " & visit(V)"
+    return Problem.create(ws, robots=robots, regions=regions, task=task, observation=ObservationModel("column"),
+                          secret=secret, horizon=9, collisions=collisions, name=f"goals-{seed}")
+
+
+def optimum(model) -> float | None:
+    res = get_backend("highs").solve(model.milp, SolverOptions())
+    return res.objective if res.status == "optimal" else None
+
+
+def arc_columns(model) -> int:
+    return int((model.milp.columns.kind != AUX).sum())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_cost_cap_keeps_the_optimum_and_drops_the_rest(seed):
+    p = goals_problem(seed)
+    full = formulate(p)
+    best = optimum(full)
+    assert best == opaqueplan.solve(p, engine="search").cost
+    capped = formulate(p, cost_cap=best)
+    assert optimum(capped) == pytest.approx(best)
+    assert arc_columns(capped) < arc_columns(full)
+    # a cap below the optimum leaves no plan: the cap prunes what a cheaper plan would need
+    assert optimum(formulate(p, cost_cap=best - 1)) is None
+
+
+def test_a_robot_with_its_own_goal_ends_only_there():
+    p = goals_problem(0, collisions="ignore")
+    model = formulate(p)
+    cm = model.milp.columns
+    last = (cm.substep == 2 * p.horizon) & (cm.kind != AUX)
+    for j, name in enumerate(p.robots):
+        assert set(cm.cell[last & (cm.robot == j)]) == set(p.regions[f"goal_{name}"])
+
+
+@pytest.mark.parametrize("secret", [(), ("r2",)])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_column_count_is_the_models_without_secrets_and_bounds_it_with_them(seed, secret):
+    p = goals_problem(seed, secret)
+    built = arc_columns(formulate(p))
+    if secret:
+        assert column_count(p) >= built
+        return
+    assert column_count(p) == built
+    team = p.replace(task=parse("visit(V) & final(goal_r1)", p.regions))  # one merged flow with visit states
+    assert column_count(team) == arc_columns(formulate(team))
+
+
+def test_the_warehouse_mapf_instance_is_refused_before_the_model_is_built(cli):
+    r = cli("solve", BENCH / "mapf-warehouse-k10.yaml", "-e", "ilp", "--memory-limit", "2GB")
+    assert r.code == 3
+    assert r.err.splitlines() == [r.err.strip()]  # one line
+    assert "engine ilp: 5,699 cells, horizon 182: about" in r.err and "use engine search" in r.err
+    assert "over the limit of 2.0 GB" in r.err
