@@ -4,19 +4,24 @@ The least cost never falls when the requirement gets stronger (a larger k,
 a larger spread, more sensitive regions, an intruder who knows the task),
 and a requirement that only restates the paper's notion (a spread below one
 cell on a grid) costs exactly what the paper's notion costs: the program
-over estimates and the pair program agree. Every plan passes the verifier
-inside ``opaqueplan.solve``. The ``ilp`` engine finds the same optima on
-these maps, larger than the oracle's.
+over twin tuples and the pair program agree. The program over twin tuples
+and the program over the intruder's estimate give the same tables at every
+sub-step. Every plan passes the verifier inside ``opaqueplan.solve``. The
+``ilp`` engine finds the same optima on these maps, larger than the oracle's.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import opaqueplan
+from opaqueplan.engines.search.model import compile_problem
+from opaqueplan.engines.search.observer import ObserverDP
+from opaqueplan.engines.search.tuples import TupleDP
 from opaqueplan.errors import InfeasibleError
 from opaqueplan.observation import ObservationModel
 from opaqueplan.problem import Problem
@@ -81,7 +86,7 @@ def test_sensitive_regions_and_an_informed_intruder_never_cost_less(kw):
 
 @SETTINGS
 @given(scenarios())
-def test_the_estimate_program_gives_the_papers_results_for_the_papers_notion(kw):
+def test_stronger_secrecy_that_restates_the_papers_notion_costs_the_same(kw):
     # every other cell of a grid is at least 1 away: spread 0.5 restates k = 2, through the other program
     assert cost(kw, spread=0.5) == cost(kw) == cost(kw, k=2)
 
@@ -95,3 +100,17 @@ STRONG = [{"k": 3}, {"k": 4}, {"k": 3, "spread": 2.0}, {"spread": 2.5}, {"sensit
 @given(scenarios(), st.sampled_from(STRONG))
 def test_ilp_and_search_find_the_same_optimum_under_stronger_secrecy(kw, security):
     assert cost(kw, "ilp", **security) == cost(kw, **security)
+
+
+@SETTINGS
+@given(scenarios(), st.sampled_from([2, 3, 4]), st.sampled_from([None, 1.0, 2.0]), st.booleans(), st.booleans())
+def test_the_twin_tuple_program_equals_the_estimate_program(kw, k, spread, sensitive, knows):
+    args = dict(kw)
+    ws = args.pop("workspace")
+    extra = dict(k=min(k, ws.n_cells), spread=spread, sensitive=["R3"] if sensitive else [], knows_task=knows)
+    model = compile_problem(Problem.create(ws, **args, **extra))
+    twins, estimate = TupleDP(model, 0), ObserverDP(model, 0)
+    for layer in range(1, 2 * model.problem.horizon + 1):
+        twins.advance(layer)
+        estimate.advance(layer)
+        assert np.array_equal(twins.table(0)[0], estimate.table(0)[0]), f"sub-step {layer}"

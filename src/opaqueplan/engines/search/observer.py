@@ -236,6 +236,50 @@ class _Estimates:
         return sorted(s)
 
 
+    # -- twins, rebuilt from a robot's path -------------------------------------------------
+    def twins(self, real: list[int]) -> list[list[int]]:
+        """``k - 1`` alternatives of the path ``real`` with pairwise different hidden cells."""
+        est, n = self, self.n
+        net = self.m.problem.net
+        layers = [frozenset(est.items(est.first).tolist())]
+        for k, (a, b) in enumerate(zip(real, real[1:]), start=1):
+            s = layers[-1]
+            if k % 2 == 1:
+                s = est.grow_odd(s)
+            elif a != b:
+                s = est.follow(s, int(net.label_id[net.move[(a, b)]]))
+            layers.append(s)
+        true = est.start if est.initial else real[-1]
+        others = [c for c in est.hidden(layers[-1], real[-1]) if c != true]
+        if est.xy is not None:
+            others.sort(key=lambda c: (-math.dist(est.xy[c], est.xy[true]), c))  # the farthest first
+        out = []
+        for c in others[: est.level.k - 1]:
+            item = c * n + real[-1] if est.initial else c
+            path = [item]
+            for m in range(len(real) - 1, 0, -1):  # marking m -> m - 1
+                path.append(self._back(layers[m - 1], path[-1], m, real))
+            out.append([x % n for x in reversed(path)])
+        return out
+
+    def _back(self, before: frozenset[int], item: int, m: int, real: list[int]) -> int:
+        """An item of ``before`` from which sub-step m reaches ``item`` showing what the robot showed."""
+        n = self.n
+        net = self.m.problem.net
+        base, c = divmod(item, n)
+        a, b = real[m - 1], real[m]
+        if m % 2 == 1 or a == b:
+            if item in before:
+                return item
+            if m % 2 == 0:
+                raise AssertionError("search: an alternative lost at a silent sub-step")  # a bug
+        want = None if m % 2 == 1 else int(net.label_id[net.move[(a, b)]])
+        for p, _, lab in self.m.moves_into(c):  # the moves into c, not every cell: paths are long
+            if (lab < 0 if want is None else lab == want) and base * n + p in before:
+                return base * n + p
+        raise AssertionError(f"search: no alternative reaches {c} at sub-step {m}")  # a bug, never expected
+
+
 class ObserverDP(RobotDP):
     """:class:`RobotDP` for one secret robot, with the intruder's estimate in place of the twin cell."""
 
@@ -341,45 +385,4 @@ class ObserverDP(RobotDP):
     # -- twins ---------------------------------------------------------------------------
     def twins(self, real: list[int]) -> list[list[int]]:
         """``k - 1`` alternatives of the path ``real`` with pairwise different hidden cells."""
-        est, n = self.est, self.m.n
-        net = self.m.problem.net
-        layers = [frozenset(est.items(est.first).tolist())]
-        for k, (a, b) in enumerate(zip(real, real[1:]), start=1):
-            s = layers[-1]
-            if k % 2 == 1:
-                s = est.grow_odd(s)
-            elif a != b:
-                s = est.follow(s, int(net.label_id[net.move[(a, b)]]))
-            layers.append(s)
-        true = est.start if est.initial else real[-1]
-        others = [c for c in est.hidden(layers[-1], real[-1]) if c != true]
-        if est.xy is not None:
-            others.sort(key=lambda c: (-math.dist(est.xy[c], est.xy[true]), c))  # the farthest first
-        out = []
-        for c in others[: est.level.k - 1]:
-            item = c * n + real[-1] if est.initial else c
-            path = [item]
-            for m in range(len(real) - 1, 0, -1):  # marking m -> m - 1
-                path.append(self._back(layers[m - 1], path[-1], m, real))
-            out.append([x % n for x in reversed(path)])
-        return out
-
-    def _back(self, before: frozenset[int], item: int, m: int, real: list[int]) -> int:
-        """An item of ``before`` from which sub-step m reaches ``item`` showing what the robot showed."""
-        est, n = self.est, self.m.n
-        net = self.m.problem.net
-        base, c = divmod(item, n)
-        a, b = real[m - 1], real[m]
-        if m % 2 == 1 or a == b:
-            if item in before:
-                return item
-            if m % 2 == 0:
-                raise AssertionError("search: an alternative lost at a silent sub-step")  # a bug
-        want = None if m % 2 == 1 else int(net.label_id[net.move[(a, b)]])
-        for p in range(n):
-            if base * n + p not in before:
-                continue
-            moves = est.eps[p] if want is None else est.lab[p].get(want, ())
-            if c in moves:
-                return base * n + p
-        raise AssertionError(f"search: no alternative reaches {c} at sub-step {m}")  # a bug, never expected
+        return self.est.twins(real)

@@ -16,8 +16,8 @@ from ...problem import Problem
 from ...secrecy import plain_secret
 from .combine import combine
 from .model import compile_problem
-from .observer import ObserverDP
 from .programs import DENSE_PAIR_LIMIT, RobotDP
+from .tuples import strong_program
 
 
 class Solver:
@@ -46,7 +46,7 @@ class Solver:
             for slot, j in enumerate(group):
                 self.where[j] = (dp, slot)
         for j in strong:
-            dp = ObserverDP(self.model, j)
+            dp = strong_program(self.model, j)
             self.programs.append(dp)
             self.where[j] = (dp, 0)
         if plain:
