@@ -85,7 +85,7 @@ class SearchEngine:
         build = time.perf_counter() - t0
         h = problem.horizon
         report_phase(options, f"search: the programs over {2 * h} sub-steps")
-        cost, entries, tabs = solver.optimum(h)
+        cost, entries, tabs = solver.bounded_optimum(h)
         if not np.isfinite(cost):
             solve_time = time.perf_counter() - t0 - build
             reasons = explain(problem, h, solver=solver)

@@ -47,3 +47,24 @@ def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[fl
         entries.append(e)
     entries.reverse()
     return cost, entries
+
+
+def completion_costs(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> np.ndarray:
+    """``R[e]``: the least total of ``tables`` (one entry each) that makes the task true together with entry e.
+
+    >>> t = [np.array([0.0, 3.0, np.inf, 5.0])]
+    >>> completion_costs(t, np.array([False, False, False, True]), np.inf).tolist()
+    [5.0, 5.0, 3.0, 0.0]
+    """
+    size = len(truth)
+    D = np.full(size, np.inf)
+    D[0] = 0.0
+    for T in tables:
+        T = np.where(np.asarray(T) < inf, T, np.inf)
+        reach = np.flatnonzero(np.isfinite(D))
+        best = np.full(size, np.inf)
+        for e in np.flatnonzero(np.isfinite(T)):
+            np.minimum.at(best, reach | e, D[reach] + T[e])
+        D = best
+    y = np.arange(size)
+    return np.array([D[truth[y | e]].min(initial=np.inf) for e in range(size)])

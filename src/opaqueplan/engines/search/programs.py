@@ -317,6 +317,9 @@ class RobotDP:
             fmask = frontier % M
             vals0 = self.V[frontier]
             src, codes, cost, cells = self._allowed(k, frontier, *self._edges(frontier, k))
+            if self.cap is not None:  # a cost bound per visit mask (solver.py): dearer states are in no optimum
+                keep = vals0[src] + cost <= self.cap[cells * M + (fmask[src] | self.m.vbits[cells])]
+                src, codes, cost, cells = src[keep], codes[keep], cost[keep], cells[keep]
             tp = self.index.get_or_add(codes)
             self._grow(len(self.index))
             V = self.V
@@ -371,6 +374,8 @@ class RobotDP:
 
     #: costs never rise from one layer to the next, so the running tables hold the current layer
     monotone = True
+    #: None, or the most each (cell, visit mask) may cost, ``cap[cell * M + mask]`` (bounds.py: keeps every optimum)
+    cap: np.ndarray | None = None
 
     def advance(self, layers: int) -> None:
         while self.layer < layers:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...problem import Problem
 from ...spec import atoms
 
+#: Above this many start tuples (``hide: initial``) the estimate program runs instead of the tuple program.
+INITIAL_TUPLE_LIMIT = 2_000_000
 #: Most atoms for which ``engine: auto`` picks search.
 AUTO_MAX_ATOMS = 12
 #: ``engine: auto`` uses search up to this many estimated states.
@@ -43,14 +47,28 @@ def estimate_states(problem: Problem) -> int:
     else:
         pairs = n * n
     plain = len({s for j, s in enumerate(problem.starts) if j not in problem.secret_index})
-    # A robot under stronger secrecy carries the intruder's estimate, not one twin cell: its states are
-    # (cell, estimate), about as many as the pairs for k = 2 and more with every further cell to keep
-    # apart (k - 1 twins; measured: warehouse h = 20, k = 3 touches about 4x the pairs of k = 2).
+    # A robot under stronger secrecy runs the twin-tuple program when its codes fit (tuples.py), whose
+    # states are (cell, k - 1 twins): about the pairs times 4 per further twin (measured without cost
+    # bounds: warehouse h = 60, k = 3, the largest robot touches 3.8 million tuples, 4 x pairs is 11
+    # million); otherwise the estimate program, about 2 (k - 1) x the pairs (warehouse h = 20, k = 3).
     from ...secrecy import plain_secret
 
-    strong = sum(2 * max(1, problem.secrecy_of(s).k - 1) for s in problem.secret if not plain_secret(problem, s))
-    plain_secrets = len(problem.secret) - sum(1 for s in problem.secret if not plain_secret(problem, s))
+    strong = 0
+    for s in problem.secret:
+        if plain_secret(problem, s):
+            continue
+        k = problem.secrecy_of(s).k
+        strong += 4 ** (k - 2) if tuple_codes_fit(problem, k) else 2 * max(1, k - 1)
+    plain_secrets = sum(1 for s in problem.secret if plain_secret(problem, s))
     return M * (plain * n + plain_secrets * pairs + strong * pairs)
+
+
+def tuple_codes_fit(problem: Problem, k: int) -> bool:
+    """Whether the twin-tuple program runs for a robot with this k (else the estimate program)."""
+    n = problem.net.n_places
+    if float(n) ** k >= 2.0**62:
+        return False
+    return not (problem.hide == "initial" and math.comb(n, k - 1) > INITIAL_TUPLE_LIMIT)
 
 
 def fits(problem: Problem) -> bool:

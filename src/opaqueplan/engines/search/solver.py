@@ -14,7 +14,8 @@ import numpy as np
 
 from ...problem import Problem
 from ...secrecy import plain_secret
-from .combine import combine
+from .bounds import cost_to_go, state_caps
+from .combine import combine, completion_costs
 from .model import compile_problem
 from .programs import DENSE_PAIR_LIMIT, RobotDP
 from .tuples import strong_program
@@ -45,6 +46,7 @@ class Solver:
             self.programs.append(dp)
             for slot, j in enumerate(group):
                 self.where[j] = (dp, slot)
+        self.strong = strong
         for j in strong:
             dp = strong_program(self.model, j)
             self.programs.append(dp)
@@ -86,6 +88,61 @@ class Solver:
         cost, entries = combine([t[0] for t in tabs], self.model.truth, self.model.inf)
         return cost, entries, tabs
 
+    def bounded_optimum(self, h: int) -> tuple[float, list[int], list[tuple[np.ndarray, np.ndarray]]]:
+        """:meth:`optimum` at one horizon, with the programs under stronger secrecy run under cost bounds.
+
+        Those programs are by far the largest, and most of their states cost more
+        than an optimal plan lets the robot spend. For a guess B of the optimum,
+        :mod:`.bounds` caps each (cell, visit mask) state of such a robot; a plan of
+        cost at most B keeps every state of its paths under the caps, so if the
+        capped optimum is at most B it is the optimum; otherwise it is a plan's
+        cost, and the next round, with B set to it, is the last. B starts at the
+        optimum without the stronger secrecy; a guess with no plan grows by a quarter.
+        Each round's capped tables tighten the lower bounds behind the next caps.
+        """
+        model = self.model
+        if not self.strong or len(model.truth) > 1 << 10:
+            return self.optimum(h)
+        for dp in self.programs:
+            if dp.robots[0] not in self.strong:
+                dp.advance(2 * h)
+        lower = []
+        for j in range(self.problem.n_robots):
+            if j in self.strong:
+                free = RobotDP(model, [j], False)  # the robot without secrecy: a lower bound of its table
+                free.advance(2 * h)
+                lower.append(free.table(0, 2 * h)[0])
+            else:
+                lower.append(self.robot_table(j, h)[0])
+        B, _ = combine(lower, model.truth, model.inf)
+        for _ in range(BOUND_ROUNDS):
+            if not np.isfinite(B):
+                break
+            completion = {}
+            for j in self.strong:
+                completion[j] = completion_costs([t for i, t in enumerate(lower) if i != j], model.truth, model.inf)
+                self._replace(j, state_caps(cost_to_go(model, completion[j]), B))
+            cost, entries, tabs = self.optimum(h)
+            if cost <= B:
+                return cost, entries, tabs
+            # A capped table is exact where the entry costs at most B less its completion, and says
+            # "more than that" elsewhere: a tighter lower bound for the next round's caps.
+            for j in self.strong:
+                got = np.where(tabs[j][0] < model.inf, tabs[j][0], np.inf)
+                lower[j] = np.maximum(lower[j], np.minimum(got, B - completion[j]))
+            B = cost if np.isfinite(cost) else B + max(1.0, B / 4)
+        for j in self.strong:  # no plan within the guesses: the programs without caps decide
+            self._replace(j, None)
+        return self.optimum(h)
+
+    def _replace(self, j: int, cap: np.ndarray | None) -> None:
+        """A fresh program for strong robot j, under ``cap``."""
+        old = self.where[j][0]
+        dp = strong_program(self.model, j)
+        dp.cap = cap
+        self.programs[self.programs.index(old)] = dp
+        self.where[j] = (dp, 0)
+
     def plan(
         self, h: int, entries: list[int], tabs: list[tuple[np.ndarray, np.ndarray]]
     ) -> tuple[tuple[tuple[int, ...], ...], dict[int, tuple[int, ...]]]:
@@ -102,3 +159,7 @@ class Solver:
 
     def n_states(self) -> int:
         return sum(d.states_seen for d in self.programs)
+
+
+#: Cost-bound rounds before the programs run without caps.
+BOUND_ROUNDS = 4

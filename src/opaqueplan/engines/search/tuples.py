@@ -32,14 +32,13 @@ Examples
 >>> p = p.replace(secrecy={"r1": Secrecy(k=3)})
 >>> dp = TupleDP(compile_problem(p), 0)
 >>> dp.advance(8)
->>> float(dp.table(0)[0].min())
-3.0
+>>> float(dp.table(0)[0].min())  # r1 and two twins with its observations part within 4 steps
+4.0
 """
 
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
@@ -47,10 +46,8 @@ from ...errors import LimitError
 from ...secrecy import blocked_cells, scale
 from .model import Model
 from .observer import STATE_LIMIT, ObserverDP, _Estimates
-from .programs import RobotDP, _expand, _sorted_unique
-
-#: Above this many start tuples (``hide: initial``) the estimate program is used instead.
-INITIAL_TUPLE_LIMIT = 2_000_000
+from .programs import RobotDP, _expand
+from .size import tuple_codes_fit
 
 
 class _TupleIndex:
@@ -115,7 +112,14 @@ class _TupleIndex:
         return code
 
     def get_or_add(self, codes: np.ndarray) -> np.ndarray:
-        u = _sorted_unique(codes)
+        # sorted needles make the binary searches walk the keys in order (far fewer cache misses)
+        order = np.argsort(codes)
+        sc = codes[order]
+        first = np.empty(len(sc), dtype=bool)
+        if len(sc):
+            first[0] = True
+            np.not_equal(sc[1:], sc[:-1], out=first[1:])
+        u = sc[first]
         at = np.searchsorted(self.keys, u)
         found = at < len(self.keys)
         found[found] = self.keys[at[found]] == u[found]
@@ -131,7 +135,9 @@ class _TupleIndex:
             pos = at[~found]
             self.keys = np.insert(self.keys, pos, new)
             self.vals = np.insert(self.vals, pos, ids)
-        return self.vals[np.searchsorted(self.keys, codes)]
+        out = np.empty(len(codes), dtype=np.int64)
+        out[order] = self.vals[np.searchsorted(self.keys, u)][np.cumsum(first) - 1]
+        return out
 
     def find(self, code: int) -> int:
         at = int(np.searchsorted(self.keys, code))
@@ -146,10 +152,7 @@ def strong_program(model: Model, robot: int) -> RobotDP:
 def tuple_program_fits(model: Model, robot: int) -> bool:
     """Whether the twin-tuple program suits ``robot``: codes fit in 64 bits, few start tuples."""
     p = model.problem
-    k = p.secrecy_of(p.robots[robot]).k
-    if float(model.n) ** k >= 2.0**62:
-        return False
-    return not (p.hide == "initial" and math.comb(model.n, k - 1) > INITIAL_TUPLE_LIMIT)
+    return tuple_codes_fit(p, p.secrecy_of(p.robots[robot]).k)
 
 
 class TupleDP(RobotDP):
@@ -166,20 +169,14 @@ class TupleDP(RobotDP):
         self.width = w = self.level.k - 1
         self.M = M = model.M
         n = model.n
-        self.est = _Estimates(model, robot)  # for the twins of a plan, rebuilt from the robot's path
+        self._est: _Estimates | None = None  # built when a plan's twins are rebuilt
         avoid, later = blocked_cells(p, name)
-        self.banned = self.est.banned  # alternatives never enter these after marking 0
+        self.banned = np.zeros(n, dtype=bool)
+        self.banned[list(avoid | later)] = True  # alternatives never enter these after marking 0
         coords = p.workspace.coords
         self.xy = np.asarray(coords, dtype=float) * scale(p.workspace)[0] if coords is not None else None
-        # the twins' moves: those of the net into cells an alternative may enter
-        uptr, udst = model.moves["u"][0], model.moves["u"][1]
-        src_u = np.repeat(np.arange(n), np.diff(uptr))
-        keep = ~self.banned[udst]
-        self.tu = _csr_pairs(src_u[keep], udst[keep], n)
         self.L = max(model.n_labels, 1)
-        keys, kdst, _ = model.by_label
-        keep = ~self.banned[kdst]
-        self.tl_keys, self.tl_dst = keys[keep], kdst[keep]
+        self.tu, self.tl_keys, self.tl_dst, self.tl_range = _twin_moves(model, self.banned)
         self.index = _TupleIndex(n, w)
         self.V = np.zeros(0, dtype=model.dtype)
         self.layer = 0
@@ -202,6 +199,13 @@ class TupleDP(RobotDP):
         self.size = 1 << (model.a + model.b)
         self.T = np.full(self.size, model.inf)
         self.T_state = np.full(self.size, -1, dtype=np.int64)
+
+    @property
+    def est(self) -> _Estimates:
+        """The intruder's estimates along a path, to rebuild the twins of a plan."""
+        if self._est is None:
+            self._est = _Estimates(self.m, self.robots[0])
+        return self._est
 
     def _far(self, twins: np.ndarray, true: np.ndarray) -> np.ndarray:
         """Whether some twin of each row lies at least ``spread`` from ``true``."""
@@ -262,13 +266,20 @@ class TupleDP(RobotDP):
             cols = []
             for i in range(self.width):
                 q = tw[own, i] * self.L + lab
-                lo = np.searchsorted(self.tl_keys, q, "left")
-                o2, rk = _expand(np.searchsorted(self.tl_keys, q, "right") - lo)
+                if self.tl_range is not None:
+                    lo, cnt = self.tl_range[0][q], self.tl_range[1][q]
+                else:
+                    lo = np.searchsorted(self.tl_keys, q, "left")
+                    cnt = np.searchsorted(self.tl_keys, q, "right") - lo
+                o2, rk = _expand(cnt)
                 nt = self.tl_dst[lo[o2] + rk]
                 own, cell, cost, lab = own[o2], cell[o2], cost[o2], lab[o2]
                 cols = [c[o2] for c in cols] + [nt]
-        twins = np.sort(np.stack(cols, axis=1), axis=1) if cols else np.zeros((len(own), 0), dtype=np.int64)
         self._check_size()
+        if self.width == 2:  # the common k = 3: sorting two columns is a min and a max
+            lo_t, hi_t = np.minimum(cols[0], cols[1]), np.maximum(cols[0], cols[1])
+            return own, (cell * self.m.n + lo_t) * self.m.n + hi_t, cost, cell
+        twins = np.sort(np.stack(cols, axis=1), axis=1) if cols else np.zeros((len(own), 0), dtype=np.int64)
         return own, self.index.encode(cell, twins), cost, cell
 
     def _check_size(self) -> None:
@@ -336,6 +347,33 @@ class TupleDP(RobotDP):
                 if y >= 0:
                     return y
         raise AssertionError(f"search: no predecessor at sub-step {k}")  # a bug, never expected
+
+
+def _twin_moves(model: Model, banned: np.ndarray) -> tuple:
+    """The moves of an alternative that avoids ``banned``: unobservable ones as (ptr, dst) by source, labelled
+    ones as keys ``source * L + label`` with targets and a dense (first, count) per key when it fits.
+
+    Cached on the model per banned set: every robot with the same restrictions shares them, and the
+    cost-bound rounds (solver.py) build fresh programs.
+    """
+    cache = model.__dict__.setdefault("_twin_moves", {})
+    key = banned.tobytes()
+    if key not in cache:
+        n, L = model.n, max(model.n_labels, 1)
+        uptr, udst = model.moves["u"][0], model.moves["u"][1]
+        src_u = np.repeat(np.arange(n), np.diff(uptr))
+        keep = ~banned[udst]
+        tu = _csr_pairs(src_u[keep], udst[keep], n)
+        keys, kdst, _ = model.by_label
+        keep = ~banned[kdst]
+        tl_keys, tl_dst = keys[keep], kdst[keep]
+        tl_range = None
+        if n * L <= 1 << 23:  # a dense (first, count) per source * L + label beats two binary searches
+            q = np.arange(n * L)
+            first = np.searchsorted(tl_keys, q, "left")
+            tl_range = (first, np.searchsorted(tl_keys, q, "right") - first)
+        cache[key] = (tu, tl_keys, tl_dst, tl_range)
+    return cache[key]
 
 
 def _csr_pairs(src: np.ndarray, dst: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
