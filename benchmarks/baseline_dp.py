@@ -8,19 +8,36 @@ expanded, with Python dicts and tuples, no numpy and no frontier. It
 rebuilds the paths from parent pointers and the library's verifier checks
 them, so its cost is a real, independent answer.
 
+A secret robot under stronger secrecy (k > 2, spread, sensitive regions,
+an intruder who knows the task; ``hide: final`` only) takes one of two
+plain programs over the same states as the engine's two programs:
+
+* ``--strong tuple``: ``(cell, sorted tuple of k - 1 twin cells, visit
+  atoms)``, each twin an alternative moved on its own; at the end the twins'
+  cells differ pairwise and from the robot's, one at least ``spread`` away.
+  The plan's twins are read back from the tuples, so the verifier checks
+  them too.
+* ``--strong estimate``: ``(cell, frozenset of the intruder's estimate,
+  visit atoms)``; the end test reads k and the spread off the set. It
+  gives the cost only (no twins, no verifier).
+
 Usage::
 
-    python benchmarks/baseline_dp.py SCENARIO.yaml      # prints "cost C horizon H states S"
+    python benchmarks/baseline_dp.py SCENARIO.yaml [--strong tuple|estimate]
+    # prints "cost C horizon H states S time T"
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 import sys
 import time
 
 from opaqueplan.plan import Plan
 from opaqueplan.problem import Problem
 from opaqueplan.scenario import load
+from opaqueplan.secrecy import blocked_cells, plain_secret
 from opaqueplan.spec import atoms, evaluate
 from opaqueplan.verify import verify
 
@@ -79,6 +96,102 @@ def robot_table(problem: Problem, j: int, vbits: list[int], fbits: list[int]):
     return table, parents, states
 
 
+def strong_table(problem: Problem, j: int, vbits: list[int], fbits: list[int], kind: str):
+    """:func:`robot_table` for a secret robot under stronger secrecy, over twin tuples or estimate sets."""
+    if problem.hide != "final":
+        raise SystemExit("baseline: stronger secrecy under hide: initial is not implemented here")
+    net, h, n = problem.net, problem.horizon, problem.net.n_places
+    name = problem.robots[j]
+    level = problem.secrecy_of(name)
+    avoid, later = blocked_cells(problem, name)
+    banned = avoid | later
+    forbidden = problem.forbidden
+    xy = problem.workspace.coords
+    moves: list[list[list[tuple[int, float, int]]]] = [[[] for _ in range(n)] for _ in range(2)]
+    for t in range(net.n_transitions):
+        lab = int(net.label_id[t])
+        moves[1 if lab >= 0 else 0][int(net.src[t])].append((int(net.dst[t]), float(problem.weights[t]), lab))
+
+    def far(c: int, others) -> bool:
+        return level.spread is None or max(math.dist(xy[c], xy[t]) for t in others) >= level.spread - 1e-9
+
+    def twin_next(t: int, kind_: int, lab: int) -> list[int]:
+        """Where a twin in t can be after a sub-step (lab -2: the robot waited)."""
+        if kind_ == 1 and lab == -2:
+            return [t]
+        out = [t] if kind_ == 0 and t not in banned else []
+        return out + [d for d, _, l2 in moves[kind_][t] if d not in banned and (kind_ == 0 or l2 == lab)]
+
+    def estimate_next(e: frozenset, kind_: int, lab: int) -> frozenset:
+        return frozenset(x for t in e for x in twin_next(t, kind_, lab))
+
+    s = problem.starts[j]
+    w = level.k - 1
+    first = (s,) * w if kind == "tuple" else frozenset([s])
+    # a start in a sensitive region leaves no alternative: the robot cannot be hidden
+    layer = {} if s in avoid else {(s, first, 0): 0.0}
+    parents: list[dict] = []
+    states = len(layer)
+    for k in range(1, 2 * h + 1):
+        kind_ = 0 if k % 2 == 1 else 1
+        new: dict = {}
+        par: dict = {}
+        for (c, tw, m), v in layer.items():
+            for d, wt, lab in [(c, 0.0, -2)] + moves[kind_][c]:
+                if d in forbidden:
+                    continue
+                m2 = m | vbits[d]
+                if kind == "tuple":
+                    nexts = {tuple(sorted(x)) for x in itertools.product(*(twin_next(t, kind_, lab) for t in tw))}
+                else:
+                    nexts = [estimate_next(tw, kind_, lab)]
+                for nt in nexts:
+                    key = (d, nt, m2)
+                    nv = v + wt
+                    if nv < new.get(key, float("inf")):
+                        new[key] = nv
+                        par[key] = (c, tw, m)
+        parents.append(par)
+        layer = new
+        states += len(layer)
+    table: dict = {}
+    for (c, tw, m), v in layer.items():
+        if kind == "tuple":
+            ok = len(set(tw)) == w and c not in tw and far(c, tw)
+        else:
+            others = tw - {c}
+            ok = len(others) >= w and far(c, others)
+        if not ok:
+            continue
+        key = (m, fbits[c])
+        if key not in table or v < table[key][0]:
+            table[key] = (v, (c, tw, m))
+    return table, parents, states
+
+
+def twin_paths(problem: Problem, real: list[int], tuples: list[tuple[int, ...]]) -> list[list[int]]:
+    """k - 1 twin trajectories from the sorted twin tuple of every marking: a legal matching per sub-step."""
+    net = problem.net
+    label = {(int(a), int(b)): int(lab) for a, b, lab in zip(net.src, net.dst, net.label_id)}
+
+    def legal(k: int, a: int, b: int) -> bool:
+        if k % 2 == 1:  # odd: wait or an unobservable move
+            return a == b or label.get((a, b), 0) < 0
+        shown = label[(real[k - 1], real[k])] if real[k - 1] != real[k] else None
+        return a == b if shown is None else label.get((a, b)) == shown
+
+    paths = [[t] for t in tuples[-1]]
+    for k in range(len(tuples) - 1, 0, -1):
+        for perm in itertools.permutations(tuples[k - 1]):
+            if all(legal(k, a, p[-1]) for a, p in zip(perm, paths)):
+                for a, p in zip(perm, paths):
+                    p.append(a)
+                break
+        else:
+            raise AssertionError("baseline: twin tuples that no moves join")
+    return [p[::-1] for p in paths]
+
+
 def path_of(parents: list[dict], end: tuple[int, int, int]) -> tuple[list[int], list[int]]:
     real, twin = [end[0]], [end[1]]
     x = end
@@ -89,7 +202,7 @@ def path_of(parents: list[dict], end: tuple[int, int, int]) -> tuple[list[int], 
     return real[::-1], twin[::-1]
 
 
-def solve(problem: Problem) -> tuple[float | None, Plan | None, int]:
+def solve(problem: Problem, strong: str = "tuple") -> tuple[float | None, Plan | None, int]:
     order = atoms(problem.task)
     vis = [a for a in order if a.kind == "visit"]
     fin = [a for a in order if a.kind == "final"]
@@ -103,7 +216,10 @@ def solve(problem: Problem) -> tuple[float | None, Plan | None, int]:
             fbits[c] |= 1 << i
     tables, parents, states = [], [], 0
     for j in range(problem.n_robots):
-        table, par, st = robot_table(problem, j, vbits, fbits)
+        if j in problem.secret_index and not plain_secret(problem, problem.robots[j]):
+            table, par, st = strong_table(problem, j, vbits, fbits, strong)
+        else:
+            table, par, st = robot_table(problem, j, vbits, fbits)
         tables.append(table)
         parents.append(par)
         states += st
@@ -129,7 +245,11 @@ def solve(problem: Problem) -> tuple[float | None, Plan | None, int]:
     for j, end in enumerate(best[1]):
         real, twin = path_of(parents[j], end)
         paths.append(real)
-        if j in problem.secret_index:
+        if j in problem.secret_index and not plain_secret(problem, problem.robots[j]):
+            if strong != "tuple":
+                return best[0], None, states  # the estimate program names no twins
+            twins[j] = twin_paths(problem, real, twin)
+        elif j in problem.secret_index:
             twins[j] = twin
     plan = Plan.from_paths(problem, problem.horizon, paths, twins, status="optimal", engine="baseline")
     return best[0], plan, states
@@ -137,12 +257,16 @@ def solve(problem: Problem) -> tuple[float | None, Plan | None, int]:
 
 def main(argv: list[str]) -> int:
     problem = load(argv[0])
+    strong = argv[argv.index("--strong") + 1] if "--strong" in argv else "tuple"
     t0 = time.perf_counter()
-    cost, plan, states = solve(problem)
+    cost, plan, states = solve(problem, strong)
     elapsed = time.perf_counter() - t0
-    if plan is None:
+    if cost is None:
         print(f"infeasible states {states} time {elapsed:.3f}")
         return 1
+    if plan is None:  # the estimate program: a cost without twins
+        print(f"cost {cost:g} horizon {problem.horizon} states {states} time {elapsed:.3f}")
+        return 0
     report = verify(problem, plan)
     if not report.ok:
         print(f"baseline plan rejected: {report.errors[0]}")

@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 import opaqueplan
 from opaqueplan.engines.search.model import compile_problem
 from opaqueplan.engines.search.observer import ObserverDP
+from opaqueplan.engines.search.solver import Solver
 from opaqueplan.engines.search.tuples import TupleDP
 from opaqueplan.errors import InfeasibleError
 from opaqueplan.observation import ObservationModel
@@ -114,3 +115,14 @@ def test_the_twin_tuple_program_equals_the_estimate_program(kw, k, spread, sensi
         twins.advance(layer)
         estimate.advance(layer)
         assert np.array_equal(twins.table(0)[0], estimate.table(0)[0]), f"sub-step {layer}"
+
+
+@SETTINGS
+@given(scenarios(), st.sampled_from([2, 3]), st.sampled_from([None, 1.5]), st.booleans())
+def test_the_cost_bounds_keep_the_optimum(kw, k, spread, knows):
+    args = dict(kw)
+    ws = args.pop("workspace")
+    problem = Problem.create(ws, **args, k=min(k, ws.n_cells), spread=spread, knows_task=knows)
+    h = problem.horizon
+    bounded, plain = Solver(problem).bounded_optimum(h)[0], Solver(problem).optimum(h)[0]
+    assert bounded == plain

@@ -29,9 +29,11 @@ The parts, in the order the engine uses them (each imports only those after it):
 
 * :mod:`.horizon`: ``horizon: auto``, for this engine and for the others;
 * :mod:`.explain`: why there is no plan, in the user's terms;
-* :mod:`.solver`: the team's programs, advanced to any horizon;
+* :mod:`.solver`: the team's programs, advanced to any horizon (under cost bounds at a fixed one);
+* :mod:`.bounds`: cost caps per (cell, visit atoms) for a guess of the optimum;
 * :mod:`.combine`: one table entry per robot whose union satisfies the task;
-* :mod:`.observer`: a secret robot's program under stronger secrecy (the intruder's estimate in the state);
+* :mod:`.tuples`: a secret robot's program under stronger secrecy over k - 1 twin cells;
+* :mod:`.observer`: the same with the intruder's estimate in the state, when the tuple codes do not fit;
 * :mod:`.programs`: the per-robot dynamic programs;
 * :mod:`.model`: the problem compiled to arrays, once for every horizon;
 * :mod:`.size`: whether the engine suits a problem (for ``engine: auto``).

@@ -15,9 +15,11 @@ Examples
 >>> from opaqueplan.examples import paper_problem
 >>> from opaqueplan.engines.search.model import compile_problem
 >>> m = compile_problem(paper_problem(secret=()))
->>> H = cost_to_go(m, np.zeros(1 << (m.a + m.b)))
->>> float(H.min()), bool(H.max() > 0)
-(0.0, True)
+>>> e = np.arange(1 << (m.a + m.b))
+>>> H = cost_to_go(m, np.where(e % m.M == m.M - 1, 0.0, np.inf))  # the others finish once all visits are met
+>>> s = m.problem.starts[0]
+>>> float(H[s * m.M]), float(H[s * m.M + m.M - 1])  # from r1's start: visit all three regions first, or stop
+(5.0, 0.0)
 """
 
 from __future__ import annotations
