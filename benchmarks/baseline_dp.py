@@ -42,6 +42,13 @@ from opaqueplan.spec import atoms, evaluate
 from opaqueplan.verify import verify
 
 
+def offer(new: dict, par: dict, key: tuple, value: float, parent: tuple) -> None:
+    """Keep ``value`` for ``key`` in the next layer if it is the least so far, with its parent state."""
+    if value < new.get(key, float("inf")):
+        new[key] = value
+        par[key] = parent
+
+
 def robot_table(problem: Problem, j: int, vbits: list[int], fbits: list[int]):
     """Least cost per (visit mask, final mask) for robot j, with the end state of each."""
     net = problem.net
@@ -78,11 +85,7 @@ def robot_table(problem: Problem, j: int, vbits: list[int], fbits: list[int]):
                 for e, _, lab2 in twin:
                     if secret and kind == 1 and lab != lab2:
                         continue
-                    key = (d, e, m2)
-                    nv = v + w
-                    if nv < new.get(key, float("inf")):
-                        new[key] = nv
-                        par[key] = (c, t, m)
+                    offer(new, par, (d, e, m2), v + w, (c, t, m))
         parents.append(par)
         layer = new
         states += len(layer)
@@ -146,11 +149,7 @@ def strong_table(problem: Problem, j: int, vbits: list[int], fbits: list[int], k
                 else:
                     nexts = [estimate_next(tw, kind_, lab)]
                 for nt in nexts:
-                    key = (d, nt, m2)
-                    nv = v + wt
-                    if nv < new.get(key, float("inf")):
-                        new[key] = nv
-                        par[key] = (c, tw, m)
+                    offer(new, par, (d, nt, m2), v + wt, (c, tw, m))
         parents.append(par)
         layer = new
         states += len(layer)

@@ -226,12 +226,10 @@ class TupleDP(RobotDP):
         return ok
 
     def _edges(self, states: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        model = self.m
-        pairs = states // self.M
-        r, tw = self.index.real[pairs], self.index.tw[pairs]
-        kind = "u" if k % 2 == 1 else "o"
-        rptr, rdst, rw, rlab, _ = model.real_moves[kind]
-        if kind == "u":
+        model, odd = self.m, k % 2 == 1
+        r, tw = self.index.real[states // self.M], self.index.tw[states // self.M]
+        rptr, rdst, rw, rlab, _ = model.real_moves["u" if odd else "o"]
+        if odd:
             # the robot waits (not on a forbidden start at sub-step 1) or moves; each twin likewise,
             # where waiting needs an allowed cell (at sub-step 1 a twin may have to leave its start)
             stay = (~model.forbidden[r] if k == 1 else np.ones(len(r), dtype=bool)).astype(np.int64)
