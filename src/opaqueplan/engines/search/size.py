@@ -9,6 +9,8 @@ import numpy as np
 from ...problem import Problem
 from ...spec import atoms
 
+#: The largest k for which the twin-tuple program runs (faster than the estimate program up to k = 3).
+TUPLE_MAX_K = 3
 #: Above this many start tuples (``hide: initial``) the estimate program runs instead of the tuple program.
 INITIAL_TUPLE_LIMIT = 2_000_000
 #: Most atoms for which ``engine: auto`` picks search.
@@ -47,9 +49,9 @@ def estimate_states(problem: Problem) -> int:
     else:
         pairs = n * n
     plain = len({s for j, s in enumerate(problem.starts) if j not in problem.secret_index})
-    # A robot under stronger secrecy runs the twin-tuple program when its codes fit (tuples.py), whose
-    # states are (cell, k - 1 twins): about the pairs times 4 per further twin (measured without cost
-    # bounds: warehouse h = 60, k = 3, the largest robot touches 3.8 million tuples, 4 x pairs is 11
+    # A robot under stronger secrecy runs the twin-tuple program for k <= 3 (tuples.py), whose states
+    # are (cell, k - 1 twins): the pairs for k = 2, about 4 x the pairs for k = 3 (measured without
+    # cost bounds: warehouse h = 60, the largest robot touches 3.8 million tuples, 4 x pairs is 11
     # million); otherwise the estimate program, about 2 (k - 1) x the pairs (warehouse h = 20, k = 3).
     from ...secrecy import plain_secret
 
@@ -64,9 +66,15 @@ def estimate_states(problem: Problem) -> int:
 
 
 def tuple_codes_fit(problem: Problem, k: int) -> bool:
-    """Whether the twin-tuple program runs for a robot with this k (else the estimate program)."""
+    """Whether the twin-tuple program runs for a robot with this k (else the estimate program).
+
+    Up to ``TUPLE_MAX_K``: the tuples grow as (cells per label)^(k - 1), the estimates do not grow
+    with k (measured with cost bounds, k = 4: tuples faster on random-32-32-10, slower on the
+    warehouse; k = 5 on empty-16-16: slower); and while the codes fit in 64 bits and, under
+    ``hide: initial``, the start tuples stay few.
+    """
     n = problem.net.n_places
-    if float(n) ** k >= 2.0**62:
+    if k > TUPLE_MAX_K or float(n) ** k >= 2.0**62:
         return False
     return not (problem.hide == "initial" and math.comb(n, k - 1) > INITIAL_TUPLE_LIMIT)
 

@@ -145,7 +145,7 @@ class _TupleIndex:
 
 
 def strong_program(model: Model, robot: int) -> RobotDP:
-    """The program of a secret robot under stronger secrecy: over twin tuples when they fit, else estimates."""
+    """The program of a secret robot under stronger secrecy: twin tuples for k <= 3 when they fit, else estimates."""
     return TupleDP(model, robot) if tuple_program_fits(model, robot) else ObserverDP(model, robot)
 
 
