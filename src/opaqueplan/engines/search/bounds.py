@@ -25,8 +25,6 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from .model import Model
 
@@ -37,6 +35,10 @@ def cost_to_go(model: Model, completion: np.ndarray) -> np.ndarray:
     ``completion[e]`` is what the other robots must still pay when the robot ends
     with entry ``e = vmask | fmask << a``; moves avoid forbidden cells, waiting is free.
     """
+    # imported here: scipy's graph module pulls in its linear algebra (0.3 s), needed only under stronger secrecy
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
     n, M, a = model.n, model.M, model.a
     src, dst, w = [], [], []
     for kind in ("u", "o"):
