@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -83,3 +84,44 @@ def test_the_warehouse_mapf_instance_is_refused_before_the_model_is_built(cli):
     assert r.err.splitlines() == [r.err.strip()]  # one line
     assert "engine ilp: 5,699 cells, horizon 182: about" in r.err and "use engine search" in r.err
     assert "over the limit of 2.0 GB" in r.err
+
+
+def reference_index(flows) -> dict:
+    """Arc keys as a plain dict (how the index was kept before ArcIndex)."""
+    out = {}
+    for fl in flows:
+        fields = [fl.cat(f) for f in ("substep", "src", "dst")]
+        fields += [fl.cat("tsrc"), fl.cat("tdst")] if fl.key[0] == "pair" else []
+        fields += [fl.cat("msrc")] if fl.msrc else []
+        for col, *values in zip(fl.cat("cols"), *fields):
+            out[(fl.key, *map(int, values))] = int(col)
+    return out
+
+
+@pytest.mark.parametrize("twin_model", ["pair", "split"])
+@pytest.mark.parametrize("seed", range(2))
+def test_the_arc_index_finds_every_arc_and_nothing_else(seed, twin_model, monkeypatch):
+    from opaqueplan.engines.ilp.arcindex import ArcIndex
+
+    p = goals_problem(seed, secret=("r2",))
+    p = p.replace(task=parse("final(goal_r1, r1) & visit(V) & final(goal_r3)", p.regions))
+    module = importlib.import_module("opaqueplan.engines.ilp.formulate")
+    captured, finish = {}, module._finish
+    monkeypatch.setattr(module, "_finish", lambda asm, options: captured.setdefault("flows", asm.flows) and finish(
+        asm, options))
+    model = formulate(p, twin_model)
+    ref = reference_index(captured["flows"])
+    index = model.arc_index
+    assert isinstance(index, ArcIndex) and len(index) == len(ref) > 0
+    assert {k[0] for k in ref} >= {("merged",), ("own", 0)}  # merged, named and secret flows
+    assert all(index[k] == col for k, col in ref.items())
+    assert dict(index.items()) == ref
+    for k in list(ref)[:50]:  # a neighbour key that is no arc
+        missing = (k[0], k[1], k[2], -1, *k[4:])
+        assert missing not in index and index.get(missing) is None
+    assert (("nowhere",), 1, 0, 0) not in index
+    # the common arcs of two models are those whose keys both hold
+    other = formulate(p.replace(horizon=p.horizon - 1), twin_model).arc_index
+    mine, theirs = index.common(other)
+    expected = sorted((col, other[k]) for k, col in ref.items() if k in other)
+    assert sorted(zip(mine.tolist(), theirs.tolist())) == expected and expected

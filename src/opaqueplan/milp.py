@@ -20,8 +20,9 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,6 +31,39 @@ INF = float("inf")
 
 # Column kinds of the ColumnMap.
 FIRE, MARK, WAIT, AUX = 0, 1, 2, 3
+
+
+NameBlock = Sequence[str] | Callable[[], Sequence[str]]
+
+
+def numbered(prefix: str, first: int | Sequence[int], count: int | None = None) -> list[str]:
+    """``prefix + str(i)`` for i in ``first .. first + count - 1`` (the default names), or for i in ``first``."""
+    ids = range(first, first + count) if count is not None else first
+    return [f"{prefix}{i}" for i in ids]
+
+
+class Names(Sequence[str]):
+    """Column or row names, made only when asked for (an exported model): blocks of names or of
+    functions that make them. A million names as strings take about 80 MB.
+
+    >>> names = Names([(2, ["a", "b"]), (3, partial(numbered, "x", 0, 3))])
+    >>> len(names), names[3], list(names)
+    (5, 'x1', ['a', 'b', 'x0', 'x1', 'x2'])
+    """
+
+    def __init__(self, blocks: list[tuple[int, NameBlock]]) -> None:
+        self._blocks = blocks
+        self._len = sum(count for count, _ in blocks)
+
+    def __len__(self) -> int:
+        return self._len
+
+    def __iter__(self) -> Iterator[str]:
+        for _, block in self._blocks:
+            yield from (block() if callable(block) else block)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return list(self)[i]
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,8 +92,8 @@ class MILP:
     col_lower: np.ndarray
     col_upper: np.ndarray
     integrality: np.ndarray
-    col_names: tuple[str, ...]
-    row_names: tuple[str, ...]
+    col_names: Sequence[str]  # Names: made when read
+    row_names: Sequence[str]
     columns: ColumnMap
     offset: float = 0.0
 
@@ -84,15 +118,16 @@ class MILPBuilder:
         self._lo: list[np.ndarray] = []
         self._hi: list[np.ndarray] = []
         self._int: list[np.ndarray] = []
-        self._names: list[str] = []
+        self._names: list[tuple[int, NameBlock]] = []
         self._meta: list[np.ndarray] = []
         self.n_cols = 0
         self._rows_i: list[np.ndarray] = []
         self._rows_j: list[np.ndarray] = []
         self._rows_v: list[np.ndarray] = []
-        self._row_lo: list[float] = []
-        self._row_hi: list[float] = []
-        self._row_names: list[str] = []
+        self._row_lo: list[np.ndarray] = []
+        self._row_hi: list[np.ndarray] = []
+        self._row_names: list[tuple[int, NameBlock]] = []
+        self.n_rows = 0
 
     def add_cols(
         self,
@@ -102,7 +137,7 @@ class MILPBuilder:
         lower: float | np.ndarray = 0.0,
         upper: float | np.ndarray = INF,
         integer: bool = True,
-        names: Sequence[str] | None = None,
+        names: NameBlock | None = None,
         kind: int = AUX,
         robot: int | np.ndarray = -1,
         twin: bool = False,
@@ -110,14 +145,14 @@ class MILPBuilder:
         transition: int | np.ndarray = -1,
         cell: int | np.ndarray = -1,
     ) -> np.ndarray:
-        """Add ``count`` columns; returns their indices."""
+        """Add ``count`` columns; returns their indices. ``names`` may be a function that makes them."""
         idx = np.arange(self.n_cols, self.n_cols + count)
         full = lambda v, dt=float: np.broadcast_to(np.asarray(v, dtype=dt), (count,)).copy()  # noqa: E731
         self._cost.append(full(cost))
         self._lo.append(full(lower))
         self._hi.append(full(upper))
         self._int.append(full(integer, bool))
-        self._names.extend(names if names is not None else (f"x{i}" for i in idx))
+        self._names.append((count, names if names is not None else partial(numbered, "x", self.n_cols, count)))
         self._meta.append(
             np.stack(
                 [
@@ -147,13 +182,14 @@ class MILPBuilder:
             cols, vals = coefs
         cols = np.asarray(list(cols), dtype=np.int64)
         vals = np.asarray(list(vals), dtype=float)
-        r = len(self._row_lo)
+        r = self.n_rows
         self._rows_i.append(np.full(len(cols), r, dtype=np.int64))
         self._rows_j.append(cols)
         self._rows_v.append(vals)
-        self._row_lo.append(lower)
-        self._row_hi.append(upper)
-        self._row_names.append(name or f"c{r}")
+        self._row_lo.append(np.array([lower], dtype=float))
+        self._row_hi.append(np.array([upper], dtype=float))
+        self._row_names.append((1, [name or f"c{r}"]))
+        self.n_rows += 1
         return r
 
     def add_block(
@@ -161,13 +197,13 @@ class MILPBuilder:
         terms: Sequence[tuple[np.ndarray, sp.spmatrix]],
         lower: np.ndarray | float = -INF,
         upper: np.ndarray | float = INF,
-        names: Sequence[str] | None = None,
+        names: NameBlock | None = None,
     ) -> np.ndarray:
         """Add the rows ``lower <= sum_k mat_k @ x[cols_k] <= upper``.
 
         Each term is ``(cols, mat)`` with ``mat`` of shape (rows, len(cols)).
         """
-        r0 = len(self._row_lo)
+        r0 = self.n_rows
         count = terms[0][1].shape[0]
         for cols, mat in terms:
             coo = sp.coo_matrix(mat)
@@ -176,9 +212,10 @@ class MILPBuilder:
             self._rows_i.append(coo.row.astype(np.int64) + r0)
             self._rows_j.append(np.asarray(cols, dtype=np.int64)[coo.col])
             self._rows_v.append(coo.data.astype(float))
-        self._row_lo.extend(np.broadcast_to(np.asarray(lower, float), (count,)).tolist())
-        self._row_hi.extend(np.broadcast_to(np.asarray(upper, float), (count,)).tolist())
-        self._row_names.extend(names if names is not None else (f"c{r0 + i}" for i in range(count)))
+        self._row_lo.append(np.broadcast_to(np.asarray(lower, float), (count,)).copy())
+        self._row_hi.append(np.broadcast_to(np.asarray(upper, float), (count,)).copy())
+        self._row_names.append((count, names if names is not None else partial(numbered, "c", r0, count)))
+        self.n_rows += count
         return np.arange(r0, r0 + count)
 
     def build(self, offset: float = 0.0) -> MILP:
@@ -187,7 +224,7 @@ class MILPBuilder:
         rows = cat(self._rows_i, np.int64).astype(np.int64)
         A = sp.csr_matrix(
             (cat(self._rows_v), (rows, cat(self._rows_j, np.int64).astype(np.int64))),
-            shape=(len(self._row_lo), n),
+            shape=(self.n_rows, n),
         )
         A.sum_duplicates()
         meta = np.concatenate(self._meta, axis=1) if self._meta else np.zeros((6, 0), dtype=int)
@@ -197,13 +234,13 @@ class MILPBuilder:
         return MILP(
             c=cat(self._cost),
             A=A,
-            row_lower=np.asarray(self._row_lo, dtype=float),
-            row_upper=np.asarray(self._row_hi, dtype=float),
+            row_lower=cat(self._row_lo),
+            row_upper=cat(self._row_hi),
             col_lower=cat(self._lo),
             col_upper=cat(self._hi),
             integrality=cat(self._int, bool).astype(bool),
-            col_names=tuple(self._names),
-            row_names=tuple(self._row_names),
+            col_names=Names(self._names),
+            row_names=Names(self._row_names),
             columns=columns,
             offset=offset,
         )

@@ -43,10 +43,12 @@ True
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import scipy.sparse as sp
 
-from ...milp import AUX
+from ...milp import AUX, numbered
 from .model import Assembly
 
 
@@ -109,7 +111,7 @@ def _rows(asm: Assembly, keys: np.ndarray, cols: np.ndarray, owner: np.ndarray, 
         (np.ones(int(sel.sum())), (rows[group[sel]], np.arange(int(sel.sum())))),
         shape=(int(need.sum()), int(sel.sum())),
     )
-    asm.b.add_block([(cols[sel], mat)], upper=1.0, names=[f"{kind}_{i}" for i in range(int(need.sum()))])
+    asm.b.add_block([(cols[sel], mat)], upper=1.0, names=partial(numbered, f"{kind}_", 0, int(need.sum())))
 
 
 def _switched(asm: Assembly, first: tuple, second: tuple, cap: np.ndarray, kind: str) -> None:
@@ -137,8 +139,8 @@ def _switched(asm: Assembly, first: tuple, second: tuple, cap: np.ndarray, kind:
     keys = both[~alone]
     if not len(keys):
         return
-    names = [f"{kind}_switch_{i}" for i in range(len(keys))]
-    y = asm.b.add_cols(len(keys), upper=1, integer=True, kind=AUX, names=names)
+    y = asm.b.add_cols(len(keys), upper=1, integer=True, kind=AUX,
+                       names=partial(numbered, f"{kind}_switch_", 0, len(keys)))
     for side, (g_key, g_fl, inv, cols) in enumerate(((key1, fl1, inv1, c1), (key2, fl2, inv2, c2))):
         use = np.isin(g_key, keys)
         row_of = np.cumsum(use) - 1  # group -> row of this side
@@ -152,7 +154,7 @@ def _switched(asm: Assembly, first: tuple, second: tuple, cap: np.ndarray, kind:
         ymat = sp.csr_matrix((caps if side else -caps, (np.arange(n_rows), sw)), shape=(n_rows, len(keys)))
         # side 0: sum - cap * y <= 0; side 1: sum + cap * y <= cap
         asm.b.add_block([(cols[arc], mat), (y, ymat)], upper=caps if side else 0.0,
-                        names=[f"{kind}_{'ab'[side]}_{i}" for i in range(n_rows)])
+                        names=partial(numbered, f"{kind}_{'ab'[side]}_", 0, n_rows))
         if side == 0:  # the switch is on exactly when the first side carries flow (for warm starts)
             asm.switches.append((y, cols[arc], np.searchsorted(keys, g_key[inv[arc]])))
 

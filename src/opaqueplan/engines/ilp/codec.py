@@ -28,30 +28,16 @@ from ...errors import EngineError
 from ...milp import AUX
 from ...problem import Problem
 from ...spec import evaluate
+from .arcindex import ArcIndex
 from .model import MERGED, Flow, ILPModel
 from .network import pad
 
 Paths = list[tuple[int, ...]]
 
 
-def index_arcs(flows: list[Flow]) -> dict[tuple, int]:
+def index_arcs(flows: list[Flow]) -> ArcIndex:
     """Column of each arc: ``(flow key, sub-step, source, destination[, twin source, twin destination][, state])``."""
-    arc_index: dict[tuple, int] = {}
-    for fl in flows:
-        cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")
-        if fl.key[0] == "pair":
-            tsrc, tdst = fl.cat("tsrc"), fl.cat("tdst")
-            states = fl.cat("msrc") if fl.msrc else None
-            for i, (col, s, a, c, ta, tc) in enumerate(zip(cols, st, src, dst, tsrc, tdst)):
-                key = (fl.key, int(s), int(a), int(c), int(ta), int(tc))
-                arc_index[key if states is None else (*key, int(states[i]))] = int(col)
-        elif fl.msrc:
-            for col, s, a, c, v in zip(cols, st, src, dst, fl.cat("msrc")):
-                arc_index[(fl.key, int(s), int(a), int(c), int(v))] = int(col)
-        else:
-            for col, s, a, c in zip(cols, st, src, dst):
-                arc_index[(fl.key, int(s), int(a), int(c))] = int(col)
-    return arc_index
+    return ArcIndex(flows)
 
 
 def twin_columns(flows: list[Flow], n_cols: int) -> tuple[np.ndarray, np.ndarray]:

@@ -10,11 +10,13 @@ that a covering row counts each unit of flow once.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import scipy.sparse as sp
 
 from ... import limits
-from ...milp import FIRE, WAIT, MILPBuilder
+from ...milp import FIRE, WAIT, MILPBuilder, numbered
 from ...problem import Problem
 from ...spec import conjuncts, positive_disjunction
 from .model import MERGED, Assembly, Flow
@@ -114,7 +116,7 @@ def add_flow(
             cols = b.add_cols(
                 len(a), cost=cost, upper=upper, integer=True, kind=np.where(t >= 0, FIRE, WAIT), robot=fl.robot,
                 twin=fl.twin, substep=s, transition=t, cell=c,
-                names=[f"{integer_name}_{s}_{net.places[x]}_{net.places[y]}" for x, y in zip(a, c)],
+                names=partial(arc_names, f"{integer_name}_{s}", net.places, a, c),
             )
             fl.add_layer(cols, s, a, c, t)
     asm.flows.append(fl)
@@ -145,11 +147,18 @@ def add_state_flow(
         cols = b.add_cols(
             len(a), cost=weights[t], upper=upper, integer=True, kind=np.where(t >= 0, FIRE, WAIT), robot=fl.robot,
             twin=fl.twin, substep=s, transition=t, cell=c,
-            names=[f"{name}_{s}_{net.places[x]}_{net.places[y]}_v{v}" for x, y, v in zip(a, c, m)],
+            names=partial(arc_names, f"{name}_{s}", net.places, a, c, m),
         )
         fl.add_layer(cols, s, a, c, t, msrc=m, mdst=md)
         reach = np.zeros((n, k), dtype=bool)
         reach[c, md] = True
+
+
+def arc_names(prefix: str, places, a: np.ndarray, c: np.ndarray, states: np.ndarray | None = None) -> list[str]:
+    """``prefix_source_destination[_vSTATE]`` per arc (made only when the model is exported)."""
+    if states is None:
+        return [f"{prefix}_{places[x]}_{places[y]}" for x, y in zip(a, c)]
+    return [f"{prefix}_{places[x]}_{places[y]}_v{v}" for x, y, v in zip(a, c, states)]
 
 
 def conservation(b: MILPBuilder, fl: Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
@@ -194,7 +203,7 @@ def add_conservation(b, cols: np.ndarray, st: np.ndarray, in_node: np.ndarray, o
           np.concatenate([np.flatnonzero(ok_in), np.flatnonzero(ok_out)]))),
         shape=(len(nodes), len(cols)),
     )
-    b.add_block([(cols, mat)], 0, 0, names=[f"{prefix}_{v}" for v in nodes])
+    b.add_block([(cols, mat)], 0, 0, names=partial(numbered, f"{prefix}_", nodes))
 
 
 def synchronise(b: MILPBuilder, real: Flow, twin: Flow, moves: Moves, h2: int, name: str) -> None:

@@ -198,8 +198,4 @@ def guide(
 
 def _common_columns(old: ILPModel, new: ILPModel) -> tuple[np.ndarray, np.ndarray]:
     """Columns of the same arc in both models (the flows that ``new`` did not rebuild): old and new indices."""
-    pairs = [(col, new.arc_index[k]) for k, col in old.arc_index.items() if k in new.arc_index]
-    if not pairs:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    both = np.asarray(pairs, dtype=np.int64)
-    return both[:, 0], both[:, 1]
+    return old.arc_index.common(new.arc_index)

@@ -8,6 +8,7 @@ result, with the maps that decoding and warm starts need.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,7 +133,7 @@ class ILPModel:
     twin_transition: np.ndarray
     twin_models: dict[int, str]
     merged: tuple[int, ...]
-    arc_index: dict[tuple, int]
+    arc_index: Mapping[tuple, int]  # an ArcIndex (arcindex.py)
     indicators: list[tuple[int, Formula]]
     infeasible_reason: str | None = None
     # visit states: per cell the bit mask of the tracked groups it belongs to (None: no visit states)
