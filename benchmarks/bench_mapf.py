@@ -22,12 +22,14 @@ Usage::
     python benchmarks/bench_mapf.py            # every instance
     python benchmarks/bench_mapf.py --only secret
     python benchmarks/bench_mapf.py --ilp      # the compact ILP on the same rows too
+    python benchmarks/bench_mapf.py --ilp --memory-limit 2G   # ... under a memory limit
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import tempfile
 from collections import deque
@@ -42,7 +44,6 @@ MAPS = {
     "warehouse": ("warehouse-10-20-10-2-1.map", "warehouse-10-20-10-2-1-random-1.scen"),
     "maze": ("maze-32-32-2.map", "maze-32-32-2-even-10.scen"),  # benchmarks/bench_cbs.py
 }
-ILP_MAX_AGENTS = 10  # and only on random-32-32-10: larger models outgrow the memory of the machine
 MAPF = [("random-32-32-10", 10), ("random-32-32-10", 20), ("random-32-32-10", 30), ("warehouse", 10), ("warehouse", 20)]
 
 
@@ -105,7 +106,7 @@ def solve_args(path: Path, engine: str, out_json: Path, limit: float) -> list[st
             str(limit)]
 
 
-def ours(path: Path, engine: str, limit: float) -> dict:
+def ours(path: Path, engine: str, limit: float, memory: str | None = None) -> dict:
     out_json = Path(tempfile.gettempdir()) / f"{path.stem}.{engine}.plan.json"  # outside the repository
     wall, mem, out, code = run([*opaqueplan_cmd(), *solve_args(path, engine, out_json, limit)])
     res = {"wall": wall, "mib": mem, "code": code}
@@ -170,11 +171,18 @@ def run_peer(key: str, k: int, limit: float) -> tuple[float, float, dict]:
     return wall, mem, json.loads(out.strip().splitlines()[-1]) if code == 0 else {"solved": False}
 
 
+def _short(error: str) -> str:
+    """The memory estimate of a refused run, as ' (estimate 14.6 GB)', else ''."""
+    m = re.search(r"about ([0-9.]+ [GM]B) of memory", error)
+    return f" (estimate {m.group(1)})" if m else ""
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", choices=["mapf", "secret"], default=None)
     ap.add_argument("--ilp", action="store_true", help="also run the compact ILP")
     ap.add_argument("--time-limit", type=float, default=300.0)
+    ap.add_argument("--memory-limit", default=None, help="passed to opaqueplan solve (default: its own)")
     args = ap.parse_args()
     engines = ["search", *(["ilp"] if args.ilp else [])]
     if args.only != "secret":
@@ -186,12 +194,12 @@ def main() -> int:
         for key, k in MAPF:
             path, h = mapf_instance(key, k)
             for eng in engines:
-                if eng == "ilp" and (k > ILP_MAX_AGENTS or key != "random-32-32-10"):
-                    continue
-                r = ours(path, eng, args.time_limit)
+                r = ours(path, eng, args.time_limit, args.memory_limit)
                 if r["code"] != 0:
+                    why = _short(r["error"])
                     print(
-                        f"| {path.stem} | {h} | {eng} | exit {r['code']} | | | | | {r['wall']:.1f} | {r['mib']:.0f} |"
+                        f"| {path.stem} | {h} | opaqueplan {eng} | exit {r['code']}{why} | | | | | {r['wall']:.1f} "
+                        f"| {r['mib']:.0f} |"
                     )
                     continue
                 st = _steps(r["plan"])
@@ -216,8 +224,8 @@ def main() -> int:
         print("\n| instance | planner | status | cost (moves) | wall s | MiB |")
         print("|---|---|---|---:|---:|---:|")
         for eng in engines:
-            r = ours(path, eng, args.time_limit)
-            status = r.get("status", f"exit {r['code']}")
+            r = ours(path, eng, args.time_limit, args.memory_limit)
+            status = r.get("status", f"exit {r['code']}{_short(r['error'])}")
             print(
                 f"| {path.stem} | opaqueplan {eng} | {status} | {r.get('cost', '')} | {r['wall']:.1f} | "
                 f"{r['mib']:.0f} |"
