@@ -100,16 +100,17 @@ def secret_instance():
     return _write(name, text + "collisions: avoid\n").path
 
 
-def solve_args(path: Path, engine: str, out_json: Path, limit: float) -> list[str]:
-    """``opaqueplan solve`` quietly, the plan written to ``out_json``, with a time limit."""
+def solve_args(path: Path, engine: str, out_json: Path, limit: float, memory: str | None = None) -> list[str]:
+    """``opaqueplan solve`` quietly, the plan written to ``out_json``, with a time limit (and a memory limit)."""
     return ["solve", str(path), "--engine", engine, "--quiet", "--force", "--json", str(out_json), "--time-limit",
-            str(limit)]
+            str(limit), *(["--memory-limit", memory] if memory else [])]
 
 
 def ours(path: Path, engine: str, limit: float, memory: str | None = None) -> dict:
     out_json = Path(tempfile.gettempdir()) / f"{path.stem}.{engine}.plan.json"  # outside the repository
-    wall, mem, out, code = run([*opaqueplan_cmd(), *solve_args(path, engine, out_json, limit)])
-    res = {"wall": wall, "mib": mem, "code": code}
+    wall, mem, out, code = run([*opaqueplan_cmd(), *solve_args(path, engine, out_json, limit, memory)])
+    error = next((line for line in out.splitlines() if line.startswith("error:")), "")
+    res = {"wall": wall, "mib": mem, "code": code, "error": error}
     if code == 0:
         plan = json.loads(out_json.read_text())
         res.update(cost=plan["cost"], status=plan["status"], plan=plan)

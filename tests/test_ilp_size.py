@@ -125,3 +125,16 @@ def test_the_arc_index_finds_every_arc_and_nothing_else(seed, twin_model, monkey
     mine, theirs = index.common(other)
     expected = sorted((col, other[k]) for k, col in ref.items() if k in other)
     assert sorted(zip(mine.tolist(), theirs.tolist())) == expected and expected
+
+
+def test_the_robots_least_costs_alone_prove_a_plan_that_meets_them():
+    """MAPF goals without collisions: every robot on a shortest path, so the sum of those is the optimum."""
+    q = goals_problem(3, collisions="ignore")
+    p = q.replace(task=parse(" & ".join(f"final(goal_r{i + 1}, r{i + 1})" for i in range(4)), q.regions))
+    plan = opaqueplan.solve(p, engine="ilp")
+    assert plan.status == "optimal" and plan.stats.bound == plan.cost
+    assert any(n.startswith("the robots' least costs alone") for n in plan.stats.notes)
+    # with the team's visit on top (2 more moves here), the bound is below the optimum and the model is solved
+    plan = opaqueplan.solve(q, engine="ilp")
+    assert plan.status == "optimal" and plan.cost == opaqueplan.solve(q, engine="search").cost == 14
+    assert not any(n.startswith("the robots' least costs alone") for n in plan.stats.notes)

@@ -165,9 +165,13 @@ class CompactILP:
             notes.append(search_note if found is None or start is not None else
                          "no warm start (search plan does not fit the model)")
         lp_time, lp_bound = 0.0, None
+        alone = model.lower_bound  # the robots' least costs each alone: every plan costs at least their sum
+        if alone is not None and start is not None and float(model.milp.c @ start + model.milp.offset) <= alone + 1e-9:
+            lp_bound = alone
+            notes.append(f"the robots' least costs alone ({alone:g}) meet the incumbent")
         # The guidance reads HiGHS's LP duals; another backend gets the model as built, so that
         # --solver NAME always means that NAME solves it.
-        if self.lp_guided and start is not None and backend.name == "highs":
+        elif self.lp_guided and start is not None and backend.name == "highs":
             t1 = time.perf_counter()
             # This LP is the root LP the solver would solve anyway (and when it is slow, so is the solver):
             # it may take most of the time limit. If the solver then stops early, the start is the plan.
@@ -179,6 +183,8 @@ class CompactILP:
                 note = "LP guidance stopped by the clock"
             lp_time = time.perf_counter() - t1
             notes.append(note)
+        if alone is not None and (lp_bound is None or alone > lp_bound):
+            lp_bound = alone
         milp = model.milp
         incumbent = float(milp.c @ start + milp.offset) if start is not None else None
         if options.progress is not None and lp_bound is not None:

@@ -30,7 +30,7 @@ from ...milp import MILP
 from ...problem import Problem
 from .capacity import add_capacity_rows, switch_map
 from .codec import index_arcs, twin_columns
-from .flows import add_merged_flow, add_named_flows
+from .flows import add_merged_flow, add_named_flows, least_costs
 from .model import Assembly, ILPModel
 from .network import Moves
 from .task import MAX_TRACKED, add_task_rows, final_cells, split_clauses, visit_groups
@@ -133,6 +133,7 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         pairs=asm.pairs,
         pair_arcs=asm.pair_arcs,
         options=options,
+        lower_bound=None if asm.cost_cap is None else float(least_costs(asm).sum()),
         switch_cols=switch_cols,
         switch_on=switch_on,
         n_twins=asm.n_twins,

@@ -145,6 +145,8 @@ class ILPModel:
     options: dict = field(default_factory=dict)
     named: tuple[int, ...] = ()  # non-secret robots with a flow of their own (named by robot-specific atoms)
     # collision switches: a binary column per row of switch_on, 1 exactly when an arc of that row carries flow
+    # under a cost cap, the sum of the robots' least costs each alone (flows.least_costs): a lower bound
+    lower_bound: float | None = None
     switch_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     switch_on: sp.csr_matrix | None = None
     # per secret robot its number of twins; per column which twin it moves (0: none or a pair flow's robot)
