@@ -16,7 +16,8 @@ Three tables, every row a fresh process stopped after ``--timeout`` seconds
    estimate -- with and without the cost bounds.
 3. The pure-Python baselines of ``baseline_dp.py`` over the same states
    (``--strong tuple`` and ``--strong estimate``) against the CLI process,
-   side by side, with the ratio.
+   side by side, with the ratio (a baseline that does not finish within the
+   time or 4 GiB of address space gives a lower bound of the ratio).
 
 Usage::
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -64,11 +66,19 @@ print(f"{time.perf_counter() - t:.2f} {plan.stats.states} {plan.cost:g}")
 """
 
 
-def run(cmd: list[str], timeout: float) -> tuple[str, float, float]:
+#: The baselines' address space is capped (they keep every layer's dict): a MemoryError rather than swapping.
+BASELINE_MEMORY = 4 * 2**30
+
+
+def _cap_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (BASELINE_MEMORY, BASELINE_MEMORY))
+
+
+def run(cmd: list[str], timeout: float, capped: bool = False) -> tuple[str, float, float]:
     """(stdout or what stopped it, wall seconds, peak MiB) of one child process (its own rusage, by wait4)."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=os.environ)
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=os.environ, preexec_fn=_cap_memory if capped else None)
         stopped = False
         while True:
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
@@ -140,8 +150,8 @@ def main() -> None:
     for what, name in BASELINE_CASES:
         for kind in ("tuple", "estimate"):
             outcome, wall, peak = cli(name, args.timeout)  # again, next to the baseline
-            out, bwall, bpeak = run([sys.executable, str(HERE / "baseline_dp.py"), str(SCEN / name),
-                                     "--strong", kind], args.timeout)
+            cmd = [sys.executable, str(HERE / "baseline_dp.py"), str(SCEN / name), "--strong", kind]
+            out, bwall, bpeak = run(cmd, args.timeout, capped=True)
             done = out.startswith("cost")
             cost = out.split()[1] if done else out.strip()
             ratio = f"{bwall / wall:.0f}x" if done else f"> {bwall / wall:.0f}x"
