@@ -4,8 +4,9 @@ Each row is one instance (``instances.random_problem``: robots, two secret,
 the paper-shaped task) with one stronger requirement; each engine solves it
 in this process (``opaqueplan.solve``, verifier included, no price solve).
 ``ilp`` runs with its warm start from ``search`` (the default) and cold
-(``ilp-cold``: no warm start, no LP guidance), with and without the order
-rows on twins 2 .. k-1 (``alternatives.ORDER_TWINS``). The columns are the
+(``ilp-cold``: no warm start, no LP guidance), cold also with the other
+orders of the twins no requirement tells apart (``alternatives.ORDER_TWINS``:
+``cumulative``, the default, ``index`` and ``none``). The columns are the
 compact model's. Times are medians of ``--repeat`` runs; the ratios
 compare engines side by side on the same machine.
 
@@ -39,8 +40,6 @@ CASES = [
     ((8, 8, 3, 2, 8, 0), {"k": 3, "sensitive": ("C",)}, "final"),
     ((8, 8, 3, 2, 8, 1), {"k": 3}, "initial"),
     ((8, 8, 3, 2, 8, 1), {"k": 4, "spread": 3.0}, "initial"),
-    ((10, 10, 4, 2, 10, 0), {"k": 3}, "final"),
-    ((10, 10, 4, 2, 10, 0), {"k": 4}, "final"),
     ((10, 10, 4, 2, 10, 0), {"k": 3, "spread": 5.0}, "final"),
     ((10, 10, 4, 2, 10, 2), {"k": 3, "knows": True}, "final"),
 ]
@@ -75,9 +74,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=120.0)
     args = ap.parse_args()
-    print("| instance | requirement | hide | columns | search s | ilp s | ilp-cold s | ilp-cold s, no order |"
-          " ilp / search | optimum |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---|")
+    print("| instance | requirement | hide | columns | search s | ilp s | ilp-cold s | ilp-cold s, index order |"
+          " ilp-cold s, no order | ilp / search | ilp-cold / search | optimum |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    default = alternatives.ORDER_TWINS
     for grid, level, hide in CASES:
         p = problem(grid, level, hide)
         cols = formulate(p).milp.n_cols
@@ -85,16 +85,18 @@ def main() -> None:
         i_t, i_out = median(p, "ilp", args.repeat, args.time_limit)
         CompactILP.warm_start = False
         try:
-            c_t, c_out = median(p, "ilp", args.repeat, args.time_limit)
-            alternatives.ORDER_TWINS = False
-            n_t, n_out = median(p, "ilp", args.repeat, args.time_limit)
+            cold = []
+            for order in (default, "index", "none"):
+                alternatives.ORDER_TWINS = order
+                cold.append(median(p, "ilp", args.repeat, args.time_limit))
         finally:
             CompactILP.warm_start = True
-            alternatives.ORDER_TWINS = True
-        outs = {s_out, i_out, c_out, n_out}
+            alternatives.ORDER_TWINS = default
+        outs = {s_out, i_out, *(c[1] for c in cold)}
         what = ", ".join(f"{k} {v}" for k, v in level.items())
-        print(f"| {p.name} | {what} | {hide} | {cols:,} | {s_t:.2f} | {i_t:.2f} | {c_t:.2f} | {n_t:.2f} | "
-              f"{i_t / s_t:.1f} | {' / '.join(sorted(outs))} |", flush=True)
+        times = " | ".join(f"{c[0]:.2f}" for c in cold)
+        print(f"| {p.name} | {what} | {hide} | {cols:,} | {s_t:.2f} | {i_t:.2f} | {times} | "
+              f"{i_t / s_t:.1f} | {cold[0][0] / s_t:.1f} | {' / '.join(sorted(outs))} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -50,7 +50,19 @@ def test_k_minus_1_twin_flows_with_their_rows():
     # finals pairwise apart, twin 1 far, twins 2 and 3 in order of their final cells
     assert "apart_r1_" in names and "spread_r1_" in names and "order_r1_1" in names
     pair = ilp_mod.formulate(strong(k=4, spread=2.0), "pair")
-    assert "spread_r1_" not in " ".join(pair.milp.row_names)  # the pair model keeps only far final pairs
+    names = " ".join(pair.milp.row_names)
+    assert "spread_r1_" not in names  # the pair model keeps only far final pairs
+    # twins 2 and 3 of a pair robot: shadow pair flows tied to the robot's arcs
+    assert "with_r1_2_" in names and "with_r1_3_" in names
+    assert any(c.startswith("q_r1_3_") for c in pair.milp.col_names)
+
+
+def test_shadow_pair_flows_and_label_rows_give_the_same_optimum(monkeypatch, twin_model):
+    problems = [strong(h, k=4) for h in ("final", "initial")] + [strong(k=3, spread=2.0)]
+    twin_model("pair")
+    shadow = [cost(p, "ilp") for p in problems]
+    monkeypatch.setattr(alternatives, "SHADOW_PAIRS", False)
+    assert [cost(p, "ilp") for p in problems] == shadow == [cost(p, "search") for p in problems]
 
 
 @pytest.mark.parametrize("kind", ["pair", "split"])
@@ -96,12 +108,14 @@ def test_the_search_plan_is_a_start_of_the_model_and_decodes_back(hide):
         assert len(twins[0]) == 3
 
 
-def test_ordering_the_twins_keeps_the_optimum(monkeypatch, twin_model):
+@pytest.mark.parametrize("kind", ["pair", "split"])
+def test_ordering_the_twins_keeps_the_optimum(monkeypatch, twin_model, kind):
     problems = [strong(h, k=4) for h in ("final", "initial")] + [strong(k=4, spread=2.0)]
-    twin_model("split")
-    ordered = [cost(p, "ilp") for p in problems]
-    monkeypatch.setattr(alternatives, "ORDER_TWINS", False)
-    assert [cost(p, "ilp") for p in problems] == ordered == [cost(p, "search") for p in problems]
+    expected = [cost(p, "search") for p in problems]
+    twin_model(kind)
+    for order in ("cumulative", "index", "none"):
+        monkeypatch.setattr(alternatives, "ORDER_TWINS", order)
+        assert [cost(p, "ilp") for p in problems] == expected, order
 
 
 def test_a_sensitive_start_is_infeasible_before_any_solve():

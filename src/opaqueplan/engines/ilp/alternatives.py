@@ -8,9 +8,11 @@ a sensitive region at any marking; with ``knows_task`` no cell the task
 forbids every robot from marking 1 on; :func:`~opaqueplan.secrecy.blocked_cells`).
 
 * Twin 1 is built by :mod:`.twins` (pair or split model, on the restricted
-  pairs); it is the far one of a ``spread``. Twins 2 .. k-1 are binary
-  flows each, on the twin side of the restricted pairs, synchronised with
-  the robot's labels at every even sub-step.
+  pairs); it is the far one of a ``spread``. Twins 2 .. k-1 of a pair
+  robot are *shadow pair flows*: binary flows over the restricted pairs
+  whose robot side must equal the robot's own arcs; of a split robot,
+  binary flows on the twin side of those pairs, synchronised with the
+  robot's labels at every even sub-step.
 * ``hide: final``: for every cell c, ``x_c + sum_j y_{j,c} <= 1`` (the
   robot's final cell and the twins' pairwise different).
   ``hide: initial``: ``y_{j,c} = x_c`` at the end, and for every cell c,
@@ -22,17 +24,19 @@ forbids every robot from marking 1 on; :func:`~opaqueplan.secrecy.blocked_cells`
   terms (the same row, since twin 1 ends in exactly one cell). The pair
   model needs no row: its final pairs are the far ones only; nor does
   ``hide: initial``, where twin 1 starts only in far cells.
-* Twins that no requirement tells apart are ordered by hidden cell index
-  (``H_{j+1} - H_j >= 1``), which keeps every solution up to a permutation.
+* Twins that no requirement tells apart are ordered by hidden cell
+  (``F_{j+1}(u_i) <= F_j(u_{i-1})`` over the cumulative distributions ``F``
+  of their hidden cells), which keeps every solution up to a permutation.
 
 Examples
 --------
 >>> from opaqueplan.examples import paper_problem
 >>> from opaqueplan.engines.ilp.formulate import formulate
->>> p = paper_problem(secret=("r1",)).replace(horizon=4)
->>> strong = p.replace(secrecy={"r1": p.secrecy_of("r1").__class__(k=3)})
->>> formulate(strong).n_twins
-{0: 2}
+>>> from opaqueplan.secrecy import Secrecy
+>>> p = paper_problem(secret=("r1",)).replace(secrecy={"r1": Secrecy(k=3)})
+>>> model = formulate(p)
+>>> model.n_twins, model.twin_models
+({0: 2}, {0: 'pair'})
 """
 
 from __future__ import annotations
@@ -42,14 +46,18 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ...milp import MILPBuilder
+from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
 from ...secrecy import blocked_cells, distances
-from .flows import add_flow, synchronise
+from .flows import add_conservation, add_flow, synchronise
 from .model import Assembly, Flow
+from .network import pair_layer_arcs
 
-#: Order the twins no requirement tells apart by hidden cell (symmetry breaking; see docs/ilp.md).
-ORDER_TWINS = True
+#: How the twins no requirement tells apart are ordered by hidden cell (symmetry breaking; see docs/ilp.md):
+#: "cumulative" (their cumulative distributions over the cells), "index" (one row on the cell indices), "none".
+ORDER_TWINS = "cumulative"
+#: Twins 2 .. k-1 of a pair robot as pair flows tied to the robot's arcs (else: synchronised by label).
+SHADOW_PAIRS = True
 _CHUNK = 4_000_000  # distance-matrix entries per block of spread rows
 
 
@@ -106,10 +114,14 @@ def add_other_twins(
     supply[problem.starts[j]] = 1
     extras: list[Flow] = []
     for i in range(2, strong.k):
-        layers = [np.asarray(P.sum(axis=0)).ravel() > 0 for P in alt_pairs]
         fl = Flow(("twin", j, i), j, True, False)
-        add_flow(asm, fl, layers, None if initial else supply, 1.0, f"x_{name}_twin{i}")
-        synchronise(b, real, fl, asm.moves, h2, f"{name}_{i}")
+        if twin is None and SHADOW_PAIRS:  # the robot is a pair flow: so is each further twin, on its arcs
+            _add_shadow_pair_flow(asm, fl, alt_pairs, f"q_{name}_{i}")
+            _same_robot_arcs(b, real, fl, f"with_{name}_{i}")
+        else:
+            layers = [np.asarray(P.sum(axis=0)).ravel() > 0 for P in alt_pairs]
+            add_flow(asm, fl, layers, None if initial else supply, 1.0, f"x_{name}_twin{i}")
+            synchronise(b, real, fl, asm.moves, h2, f"{name}_{i}")
         extras.append(fl)
     asm.n_twins[j] = max(1, strong.k - 1)
     robot = _hidden(real, h2, initial, twin_side=False)  # under hide: initial its start, known: no row needs it
@@ -126,12 +138,93 @@ def add_other_twins(
             _at_most_one(b, [robot, first, *others], f"apart_{name}")
         if twin is not None and strong.spread is not None:
             _spread_rows(b, strong, robot, first, f"spread_{name}")
-    if ORDER_TWINS:
-        ordered = others if strong.spread is not None else [first, *others]
+    ordered = others if strong.spread is not None else [first, *others]
+    if ORDER_TWINS == "index":
         for i in range(len(ordered) - 1):
             (c0, h0), (c1, h1) = ordered[i], ordered[i + 1]
             b.add_row((np.concatenate([c1, c0]), np.concatenate([h1, -h0]).astype(float)), lower=1,
                       name=f"order_{name}_{i + 1}")
+    elif ORDER_TWINS == "cumulative" and len(ordered) > 1:
+        asm.cumulative.extend(_cumulative_order(b, ordered, f"order_{name}"))
+
+
+def _cumulative_order(
+    b: MILPBuilder, ordered: list[tuple[np.ndarray, np.ndarray]], name: str
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Hidden cells in increasing order, through each twin's cumulative distribution over the cells.
+
+    ``F_j(u) = sum of y_{j,c} over c <= u``; twin j+1 lies above twin j when
+    ``F_{j+1}(u_i) <= F_j(u_{i-1})`` for every cell u_i (and ``F_{j+1}(u_0) = 0``).
+    Returns, per twin, (its F columns, its hidden-cell columns, each one's cell rank)
+    for :func:`~.codec.encode`.
+    """
+    cells = np.unique(np.concatenate([g[1] for g in ordered]))
+    m = len(cells)
+    if m == 0:  # no twin can end anywhere (the sweeps already proved it): nothing to order
+        return []
+    F = []
+    out = []
+    for j, (cols, hid) in enumerate(ordered):
+        f = b.add_cols(m, upper=1.0, integer=False, names=[f"{name}_F{j + 1}_{c}" for c in cells])
+        F.append(f)
+        out.append((f, cols, np.searchsorted(cells, hid)))
+        # F(u_i) - F(u_{i-1}) - y(u_i) = 0
+        rows = np.concatenate([np.arange(m), np.arange(1, m), np.searchsorted(cells, hid)])
+        vals = np.concatenate([np.ones(m), -np.ones(m - 1), -np.ones(len(cols))])
+        mat = sp.csr_matrix((vals, (rows, np.arange(len(rows)))), shape=(m, len(rows)))
+        b.add_block([(np.concatenate([f, f[:-1], cols]), mat)], lower=0.0, upper=0.0,
+                    names=[f"{name}_cum{j + 1}_{c}" for c in cells])
+    for j in range(len(F) - 1):  # F_{j+1}(u_i) - F_j(u_{i-1}) <= 0
+        rows = np.concatenate([np.arange(m), np.arange(1, m)])
+        vals = np.concatenate([np.ones(m), -np.ones(m - 1)])
+        mat = sp.csr_matrix((vals, (rows, np.arange(len(rows)))), shape=(m, len(rows)))
+        b.add_block([(np.concatenate([F[j + 1], F[j][:-1]]), mat)], upper=0.0,
+                    names=[f"{name}_{j + 1}_{c}" for c in cells])
+    return out
+
+
+def _add_shadow_pair_flow(asm: Assembly, fl: Flow, pairs: list[sp.csr_matrix], name: str) -> None:
+    """A twin's binary flow over (robot cell, twin cell) pairs; its columns are the twin's arcs.
+
+    Unlike twin 1's pair flow it costs nothing and carries no robot: the
+    robot's side of each arc only ties it to the robot's own flow
+    (:func:`_same_robot_arcs`), so the twin shows the robot's label on the
+    robot's very arc, not only in aggregate.
+    """
+    b, moves, n, net = asm.b, asm.moves, asm.n, asm.problem.net
+    for s in range(1, len(pairs)):
+        pa, pb, na, nb, _, t_t = pair_layer_arcs(moves, pairs[s - 1], pairs[s], s)
+        cols = b.add_cols(
+            len(pa), upper=1, integer=True, kind=np.where(t_t >= 0, FIRE, WAIT), robot=fl.robot, twin=True,
+            substep=s, transition=t_t, cell=nb,
+            names=[f"{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
+                   for x, y, u, v in zip(pa, na, pb, nb)],
+        )
+        fl.add_layer(cols, s, pb, nb, t_t, rsrc=pa, rdst=na)
+    asm.flows.append(fl)
+    cols, st = fl.cat("cols"), fl.cat("substep")
+    first = st == 1
+    b.add_row((cols[first], np.ones(int(first.sum()))), lower=1, upper=1, name=f"start_{name}")
+    nn = np.int64(n) * n
+    in_node = st * nn + fl.cat("rdst") * n + fl.cat("dst")
+    out_node = (st - 1) * nn + fl.cat("rsrc") * n + fl.cat("src")
+    add_conservation(b, cols, st, in_node, out_node, asm.h2, f"qflow_{name}")
+
+
+def _same_robot_arcs(b: MILPBuilder, real: Flow, shadow: Flow, name: str) -> None:
+    """Per (sub-step, robot arc): the robot's flow on it equals the shadow pair flow's robot side."""
+    st_r, a_r, c_r = real.cat("substep"), real.cat("src"), real.cat("dst")
+    st_s, a_s, c_s = shadow.cat("substep"), shadow.cat("rsrc"), shadow.cat("rdst")
+    big = np.int64(max(int(a_r.max(initial=0)), int(a_s.max(initial=0)), int(c_r.max(initial=0)),
+                       int(c_s.max(initial=0))) + 1)
+    key_r = (st_r * big + a_r) * big + c_r
+    key_s = (st_s * big + a_s) * big + c_s
+    keys = np.union1d(key_r, key_s)
+    rows = np.concatenate([np.searchsorted(keys, key_r), np.searchsorted(keys, key_s)])
+    vals = np.concatenate([np.ones(len(key_r)), -np.ones(len(key_s))])
+    cols = np.concatenate([real.cat("cols"), shadow.cat("cols")])
+    mat = sp.csr_matrix((vals, (rows, np.arange(len(cols)))), shape=(len(keys), len(cols)))
+    b.add_block([(cols, mat)], lower=0.0, upper=0.0, names=[f"{name}_{x}" for x in keys])
 
 
 def _hidden(fl: Flow, h2: int, initial: bool, twin_side: bool) -> tuple[np.ndarray, np.ndarray]:

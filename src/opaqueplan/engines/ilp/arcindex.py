@@ -37,6 +37,8 @@ def arc_fields(fl: Flow) -> list[np.ndarray]:
     fields = [fl.cat("substep"), fl.cat("src"), fl.cat("dst")]
     if fl.key[0] == "pair":
         fields += [fl.cat("tsrc"), fl.cat("tdst")]
+    if fl.rsrc:  # a shadow pair flow (twins 2 .. k-1 of a pair robot): the robot's side of the arc
+        fields += [fl.cat("rsrc"), fl.cat("rdst")]
     if fl.msrc:
         fields.append(fl.cat("msrc"))
     return [np.asarray(f, dtype=np.int64) for f in fields]

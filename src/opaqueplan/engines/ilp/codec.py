@@ -36,7 +36,10 @@ Paths = list[tuple[int, ...]]
 
 
 def index_arcs(flows: list[Flow]) -> ArcIndex:
-    """Column of each arc: ``(flow key, sub-step, source, destination[, twin source, twin destination][, state])``."""
+    """Column of each arc: ``(flow key, sub-step, source, destination[, twin source, twin destination][, state])``.
+
+    A shadow pair flow's key ends with the robot's source and destination instead.
+    """
     return ArcIndex(flows)
 
 
@@ -165,7 +168,8 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
                 return None
             for i, other in enumerate(more, start=2):
                 for s in range(1, h2 + 1):
-                    x[model.arc_index[(("twin", j, i), s, other[s - 1], other[s])]] = 1
+                    arc = (("twin", j, i), s, other[s - 1], other[s])
+                    x[model.arc_index[(*arc, p[s - 1], p[s]) if kind == "pair" else arc]] = 1
             for s in range(1, h2 + 1):
                 if kind == "pair":
                     pair_key = key(("pair", j), p, s)  # (flow, s, a, c[, visited]) -> the twin's move goes in too
@@ -183,6 +187,8 @@ def encode(problem: Problem, model: ILPModel, paths, twins: dict[int, tuple[int,
         final |= {(r, name) for r, cells in problem.regions.items() if p[-1] in cells}
     for col, f in model.indicators:
         x[col] = float(evaluate(f, visited, final))
+    for F, hidden, rank in model.cumulative:  # twins ordered by hidden cell: their cumulative distributions
+        x[F] = np.cumsum(np.bincount(rank, weights=x[hidden], minlength=len(F)))
     x[model.switch_cols] = model.switches_of(x)
     m = model.milp
     ax = m.A @ x

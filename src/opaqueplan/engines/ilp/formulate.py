@@ -140,4 +140,5 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         twin_number=twin_number,
         alt_pairs=asm.alt_pairs,
         strong=frozenset(asm.strong),
+        cumulative=tuple(asm.cumulative),
     )

@@ -48,6 +48,9 @@ class Flow:
     tsrc: list[np.ndarray] = field(default_factory=list)
     tdst: list[np.ndarray] = field(default_factory=list)
     ttrans: list[np.ndarray] = field(default_factory=list)
+    # twins 2 .. k-1 of a pair robot (shadow pair flows): the robot's side of each (twin) arc
+    rsrc: list[np.ndarray] = field(default_factory=list)
+    rdst: list[np.ndarray] = field(default_factory=list)
     # visit-state flows only: the set of tracked regions visited before / after each arc (a bit mask)
     msrc: list[np.ndarray] = field(default_factory=list)
     mdst: list[np.ndarray] = field(default_factory=list)
@@ -59,7 +62,8 @@ class Flow:
 
     def add_layer(self, cols: np.ndarray, s: int, src: np.ndarray, dst: np.ndarray, trans: np.ndarray,
                   **sides: np.ndarray) -> None:
-        """Record the arcs of sub-step ``s`` (``sides``: tsrc/tdst/ttrans of a pair flow, msrc/mdst of states)."""
+        """Record the arcs of sub-step ``s`` (``sides``: tsrc/tdst/ttrans of a pair flow, rsrc/rdst of
+        a shadow pair flow, msrc/mdst of states)."""
         self.cols.append(cols)
         self.substep.append(np.full(len(cols), s))
         self.src.append(src)
@@ -94,6 +98,8 @@ class Assembly:
     alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)  # twins 2.. of stronger secrecy
     n_twins: dict[int, int] = field(default_factory=dict)  # per secret robot, its twins (k - 1 under stronger secrecy)
     strong: set[int] = field(default_factory=set)  # secret robots under stronger secrecy
+    # twins ordered by hidden cell: per twin (cumulative columns F, hidden-cell columns, their cell ranks)
+    cumulative: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     indicators: list[tuple[int, Formula]] = field(default_factory=list)
     # collision switches (capacity.py): (switch columns, arc columns, the switch of each arc) per block
     switches: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
@@ -154,8 +160,9 @@ class ILPModel:
     twin_number: np.ndarray | None = None
     # per secret robot with more than one twin, the pairs that twins 2 .. k-1 use
     alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
-    # per secret robot under stronger secrecy: its twins are a list (None: the paper's one twin)
+    # secret robots under stronger secrecy (their twins are a list), and the cumulative order columns
     strong: frozenset[int] = frozenset()
+    cumulative: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...] = ()
 
     def switches_of(self, x: np.ndarray) -> np.ndarray:
         """The switch values that go with the arc values ``x`` (a plan's, for a warm start)."""
