@@ -100,12 +100,15 @@ def restriction(problem: Problem, j: int) -> Restriction:
 
 
 def add_other_twins(
-    asm: Assembly, j: int, strong: Restriction, real: Flow, twin: Flow | None, alt_pairs: list[sp.csr_matrix] | None
+    asm: Assembly, j: int, strong: Restriction, real: Flow, twin: Flow | None, alt_pairs: list[sp.csr_matrix] | None,
+    shadow: bool = False,
 ) -> None:
     """Twins 2 .. k-1 of secret robot j and the rows of its stronger secrecy.
 
     ``real`` is the robot's flow (its pair flow when ``twin`` is None: twin 1
-    is then the pair's twin side), ``alt_pairs`` the pairs twins 2.. use.
+    is then the pair's twin side), ``alt_pairs`` the pairs twins 2.. use;
+    with ``shadow`` (a pair robot only) they are shadow pair flows, else
+    flows synchronised by label.
     """
     problem, b, h2, n = asm.problem, asm.b, asm.h2, asm.n
     name = problem.robots[j]
@@ -115,7 +118,7 @@ def add_other_twins(
     extras: list[Flow] = []
     for i in range(2, strong.k):
         fl = Flow(("twin", j, i), j, True, False)
-        if twin is None and SHADOW_PAIRS:  # the robot is a pair flow: so is each further twin, on its arcs
+        if twin is None and shadow and SHADOW_PAIRS:  # a pair robot: each further twin a pair flow on its arcs
             _add_shadow_pair_flow(asm, fl, alt_pairs, f"q_{name}_{i}")
             _same_robot_arcs(b, real, fl, f"with_{name}_{i}")
         else:

@@ -139,6 +139,7 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         n_twins=asm.n_twins,
         twin_number=twin_number,
         alt_pairs=asm.alt_pairs,
+        alt_arcs=asm.alt_arcs,
         strong=frozenset(asm.strong),
         cumulative=tuple(asm.cumulative),
     )

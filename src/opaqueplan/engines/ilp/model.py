@@ -96,6 +96,7 @@ class Assembly:
     pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
     pair_arcs: dict[int, int] = field(default_factory=dict)
     alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)  # twins 2.. of stronger secrecy
+    alt_arcs: dict[int, int] = field(default_factory=dict)  # and how many pair arcs join them
     n_twins: dict[int, int] = field(default_factory=dict)  # per secret robot, its twins (k - 1 under stronger secrecy)
     strong: set[int] = field(default_factory=set)  # secret robots under stronger secrecy
     # twins ordered by hidden cell: per twin (cumulative columns F, hidden-cell columns, their cell ranks)
@@ -160,6 +161,7 @@ class ILPModel:
     twin_number: np.ndarray | None = None
     # per secret robot with more than one twin, the pairs that twins 2 .. k-1 use
     alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
+    alt_arcs: dict[int, int] = field(default_factory=dict)
     # secret robots under stronger secrecy (their twins are a list), and the cumulative order columns
     strong: frozenset[int] = frozenset()
     cumulative: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...] = ()

@@ -5,7 +5,8 @@ nodes :func:`~.network.sweep` keeps, times the visit states reachable at
 each arc's source, as :func:`~.flows.add_state_flow` builds them). A secret
 robot is counted as its real flow plus one twin flow per twin, each swept
 on its own (the pair sweep the model uses keeps fewer), or the pair model
-where ``auto`` could take it. No cost cap is assumed: the estimate is the
+(twin 1's pair flow and a shadow pair flow per further twin) where
+``auto`` could take it. No cost cap is assumed: the estimate is the
 largest model a run can build.
 
 Examples
@@ -56,7 +57,10 @@ def column_count(problem: Problem) -> int:
         twin = _arcs(asm, sweep(asm.moves, twin_start, ok, ok, asm.h2), False)
         n_twins = max(1, problem.secrecy_of(problem.robots[j]).k - 1)
         split = real + n_twins * twin
-        total += max(split, min(int(PAIR_FACTOR * split), PAIR_STATES * PAIR_MAX_ARCS))
+        # the pair model: twin 1's pair flow, and a shadow pair flow for each further twin (twins.py)
+        pair = min(int(PAIR_FACTOR * (real + twin)), PAIR_STATES * PAIR_MAX_ARCS)
+        pair += (n_twins - 1) * min(int(PAIR_FACTOR * (real + twin)), PAIR_MAX_ARCS)
+        total += max(split, pair)
     return total
 
 

@@ -85,11 +85,16 @@ def add_secret_robots(
         asm.n_twins[j] = 1
         if strong is not None:
             asm.strong.add(j)
+            shadow = False
             if strong.k > 2:  # twins 2 .. k-1 run on the pairs without the spread (only twin 1 must be far)
-                others = same.alt_pairs[j] if same is not None else (
-                    pairs if strong.spread is None else _pairs(asm, j, strong, far=False)[0])
-                asm.alt_pairs[j] = others
-            add_other_twins(asm, j, strong, real, twin, asm.alt_pairs.get(j))
+                if same is not None:
+                    others, n_alt = same.alt_pairs[j], same.alt_arcs[j]
+                else:
+                    others, n_alt = (pairs, n_pair) if strong.spread is None else _pairs(asm, j, strong, far=False)
+                asm.alt_pairs[j], asm.alt_arcs[j] = others, n_alt
+                # each further twin of a pair robot is a pair flow too, while those stay as small as auto asks
+                shadow = use_pair and n_alt <= min(PAIR_MAX_ARCS, PAIR_FACTOR * split_arcs)
+            add_other_twins(asm, j, strong, real, twin, asm.alt_pairs.get(j), shadow)
 
 
 def _pairs(asm: Assembly, j: int, strong: Restriction | None, far: bool) -> tuple[list[sp.csr_matrix], int]:
