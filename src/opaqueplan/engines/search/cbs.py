@@ -69,7 +69,14 @@ from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
 from ..base import EngineResult, SolveOptions, report_phase
 from .branching import Conflict, branches, conflicts, disjoint, satisfies
 from .combine import combine
-from .constrained import ConstrainedDP, ConstrainedObserverDP, Constraints, first_step
+from .constrained import (
+    ConstrainedDP,
+    ConstrainedObserverDP,
+    ConstrainedTupleDP,
+    Constraints,
+    constrained_strong,
+    first_step,
+)
 from .model import Model, compile_problem
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
@@ -144,7 +151,7 @@ class Tables:
             return dp
         cons_ = Constraints.of(cons)
         if j in self.strong:
-            dp: ConstrainedDP | ConstrainedObserverDP = ConstrainedObserverDP(self.model, j, cons_)
+            dp: ConstrainedDP | ConstrainedObserverDP | ConstrainedTupleDP = constrained_strong(self.model, j, cons_)
         else:
             base, k = self._base(j, cons)
             dp = ConstrainedDP(self.model, j, j in self.secret, cons_) if base is None else base.fork(cons_, k - 1)

@@ -36,6 +36,7 @@ import numpy as np
 from .model import Model
 from .observer import ObserverDP
 from .programs import RobotDP
+from .tuples import TupleDP, tuple_program_fits
 
 
 @dataclass(frozen=True)
@@ -190,3 +191,20 @@ class ConstrainedObserverDP(_Constrained, ObserverDP):
     def __init__(self, model: Model, robot: int, constraints: Constraints) -> None:
         ObserverDP.__init__(self, model, robot)
         self._setup(model, constraints)
+
+
+class ConstrainedTupleDP(_Constrained, TupleDP):
+    """The program of one secret robot under stronger secrecy (over twin tuples) under :class:`Constraints`."""
+
+    def __init__(self, model: Model, robot: int, constraints: Constraints) -> None:
+        TupleDP.__init__(self, model, robot)
+        self._setup(model, constraints)
+
+
+def constrained_strong(
+    model: Model, robot: int, constraints: Constraints
+) -> ConstrainedTupleDP | ConstrainedObserverDP:
+    """A secret robot's program under stronger secrecy and ``constraints``: the one ``strong_program`` picks."""
+    if tuple_program_fits(model, robot):
+        return ConstrainedTupleDP(model, robot, constraints)
+    return ConstrainedObserverDP(model, robot, constraints)
