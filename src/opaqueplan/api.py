@@ -76,7 +76,8 @@ def solve(
     check_support(problem, eng)
     from .engines.sizes import check_size
 
-    check_size(problem, name, options.memory_limit)  # before anything big is allocated
+    if not getattr(eng, "checks_size", False):  # an engine that checks itself knows more (the ILP's cost cap)
+        check_size(problem, name, options.memory_limit)  # before anything big is allocated
     with limits.run(options.time_limit) as clock:  # the command line's clock when it started one
         if clock.time_limit is not None:
             options = dataclasses.replace(options, time_limit=max(clock.remaining() or 0.0, 0.05))

@@ -67,6 +67,7 @@ from ...solvers import SolverOptions, get_backend
 from ...solvers.base import FEASIBLE, OPTIMAL, TIME_LIMIT, SolverResult, relative_gap
 from ..base import EngineResult, SolveOptions, report_phase
 from ..search.horizon import scan_horizons
+from ..sizes import check_size
 from .codec import decode, encode
 from .formulate import build, formulate
 from .guidance import PAIR_SWEEP_MAX, PairBound, guide, pair_arc_bounds
@@ -127,6 +128,7 @@ class CompactILP:
 
     name = "ilp"
     supports = frozenset({"collisions", "robot_atoms"})
+    checks_size = True  # after the warm start, with its cost as the cap (engines/sizes.py)
     warm_start: bool = True
     lp_guided: bool = True  # with an incumbent, bound by the LP first, then prune (see guide)
 
@@ -141,11 +143,13 @@ class CompactILP:
         if self.warm_start:
             report_phase(options, "ilp: a warm start from the search engine")
         found, search_note = _search_plan(problem, options) if self.warm_start else (None, "")
-        report_phase(options, f"ilp: building the model for h = {problem.horizon}")
         cap = found.cost if found is not None and found.paths is not None else None
+        check_size(problem, self.name, options.memory_limit, cap)  # before the model is built
+        report_phase(options, f"ilp: building the model for h = {problem.horizon}")
         try:
             model = formulate(problem, cost_cap=cap)
             if cap is not None and _warm_start(problem, model, found)[0] is None:
+                check_size(problem, self.name, options.memory_limit)
                 model = formulate(problem)  # the plan does not meet the model's rows: its cost bounds nothing
         except (limits.TimeUp, limits.Interrupted):
             if found is None:

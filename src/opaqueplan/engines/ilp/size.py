@@ -6,8 +6,9 @@ each arc's source, as :func:`~.flows.add_state_flow` builds them). A secret
 robot is counted as its real flow plus one twin flow per twin, each swept
 on its own (the pair sweep the model uses keeps fewer), or the pair model
 (twin 1's pair flow and a shadow pair flow per further twin) where
-``auto`` could take it. No cost cap is assumed: the estimate is the
-largest model a run can build.
+``auto`` could take it. Under a cost cap (a known plan's cost) the
+merged and named flows are counted on the capped layers, as
+:func:`~.flows.flow_layers` builds them.
 
 Examples
 --------
@@ -24,7 +25,7 @@ import numpy as np
 
 from ... import limits
 from ...problem import Problem
-from .flows import own_final_cells
+from .flows import flow_layers, own_final_cells
 from .formulate import _assembly
 from .model import Assembly
 from .network import layer_arcs, sweep
@@ -34,18 +35,20 @@ from .twins import PAIR_FACTOR, PAIR_MAX_ARCS
 PAIR_STATES = 2  # visit states multiply a pair flow's arcs by about this much (measured: 1.4-1.8)
 
 
-def column_count(problem: Problem) -> int:
-    """An upper estimate of the columns ``formulate(problem)`` builds (``problem.horizon`` must be set)."""
+def column_count(problem: Problem, cost_cap: float | None = None) -> int:
+    """An upper estimate of the columns ``formulate(problem, cost_cap=cost_cap)`` builds (``problem.horizon``
+    must be set)."""
     covers, no_final, _, _ = split_clauses(problem)
     asm = _assembly(problem, no_final, visit_groups(problem, covers, MAX_TRACKED))
+    asm.cost_cap = cost_cap
     n = asm.n
     total = 0
     if asm.merged:
         start = np.zeros(n, dtype=bool)
         start[[problem.starts[j] for j in asm.merged]] = True
-        total += _arcs(asm, sweep(asm.moves, start, asm.allowed, asm.final_ok, asm.h2), True)
+        total += _arcs(asm, flow_layers(asm, start, asm.final_ok, asm.merged), True)
     for j in asm.named:
-        total += _arcs(asm, _robot_layers(asm, j), True)
+        total += _arcs(asm, flow_layers(asm, _one(n, problem.starts[j]), own_final_cells(asm, j), (j,)), True)
     for j in problem.secret_index:
         real = _arcs(asm, _robot_layers(asm, j), True)
         if problem.hide == "initial":
