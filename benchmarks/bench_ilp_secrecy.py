@@ -12,7 +12,7 @@ compare engines side by side on the same machine.
 
 Usage::
 
-    python benchmarks/bench_ilp_secrecy.py [--repeat 3] [--time-limit 120]
+    python benchmarks/bench_ilp_secrecy.py [--repeat 3] [--time-limit 120] [--orders cumulative]
 """
 
 from __future__ import annotations
@@ -73,10 +73,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=120.0)
+    ap.add_argument("--orders", default="cumulative,index,none", help="the twin orders of the cold runs")
     args = ap.parse_args()
-    print("| instance | requirement | hide | columns | search s | ilp s | ilp-cold s | ilp-cold s, index order |"
-          " ilp-cold s, no order | ilp / search | ilp-cold / search | optimum |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    orders = args.orders.split(",")
+    heads = " | ".join(f"ilp-cold s, {o} order" for o in orders)
+    print(f"| instance | requirement | hide | columns | search s | ilp s | {heads} | ilp / search |"
+          " ilp-cold / search | optimum |")
+    print("|---|---|---|---:|---:|---:|" + "---:|" * len(orders) + "---:|---:|---|")
     default = alternatives.ORDER_TWINS
     for grid, level, hide in CASES:
         p = problem(grid, level, hide)
@@ -86,7 +89,7 @@ def main() -> None:
         CompactILP.warm_start = False
         try:
             cold = []
-            for order in (default, "index", "none"):
+            for order in orders:
                 alternatives.ORDER_TWINS = order
                 cold.append(median(p, "ilp", args.repeat, args.time_limit))
         finally:
