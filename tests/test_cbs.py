@@ -50,10 +50,12 @@ def test_the_papers_costs_hold_under_avoid():
         assert opaqueplan.solve(p, engine="search").cost == cost
 
 
-def test_a_node_limit_without_a_plan_is_a_limit(monkeypatch):
+def test_a_node_limit_without_a_plan_is_a_limit(monkeypatch, cli, write):
     monkeypatch.setattr(cbs, "NODE_LIMIT", 0)
-    with pytest.raises(LimitError, match="stopped"):
-        opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")
+    with pytest.raises(LimitError, match="stopped"):  # on a line the robots never pass: no plan to return
+        opaqueplan.solve(swap("avoid", 4), engine="search")
+    r = cli("solve", write(SWAP.format(mode="avoid", h=4, rows=1)), "-e", "search")
+    assert r.code == 3 and "stopped" in r.err
 
 
 def test_horizon_auto_under_collisions():
@@ -200,6 +202,15 @@ def test_a_node_limit_returns_the_best_conflict_free_plan_with_its_bound(monkeyp
     assert plan.status == "feasible" and plan.cost == 6 and plan.stats.bound == 4
 
 
+def test_at_a_node_limit_robots_planned_in_turn_give_a_plan(monkeypatch, cli, write):
+    monkeypatch.setattr(cbs, "NODE_LIMIT", 0)
+    res, plan = _cbs_plan(swap("avoid", 4, rows=2))
+    # no node expanded: r1 keeps its path and r2 is planned around it
+    assert res.status == "feasible" and plan.cost == 6 and res.stats.bound == 4 and res.stats.nodes == 0
+    r = cli("solve", write(SWAP.format(mode="avoid", h=4, rows=2)), "-e", "search")
+    assert r.code == 0 and "status feasible, cost 6" in r.out
+
+
 def test_a_clock_stopping_a_robot_program_returns_what_was_met(monkeypatch):
     from opaqueplan import limits
     from opaqueplan.engines.search import constrained
@@ -218,6 +229,5 @@ def test_a_clock_stopping_a_robot_program_returns_what_was_met(monkeypatch):
     res, plan = _cbs_plan(swap("avoid", 4, rows=2))
     assert res.status == "feasible" and plan.cost == 6 and res.stats.bound == 4
     calls.clear()
-    monkeypatch.setattr(cbs, "NODE_LIMIT", 0)
-    with pytest.raises(LimitError, match="stopped"):
-        opaqueplan.solve(swap("avoid", 4, rows=2), engine="search")
+    with pytest.raises(LimitError, match="stopped"):  # stopped before any plan was met
+        opaqueplan.solve(swap("avoid", 4), engine="search")

@@ -81,6 +81,9 @@ from .model import Model, compile_problem
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
 NODE_LIMIT = 200_000
+#: Expansions (or seconds) after which a conflict-free plan is looked for by planning robots in turn.
+INCUMBENT_NODES = 200
+INCUMBENT_SECONDS = 5.0
 #: Bytes of robot programs kept for paths and as the start of their children's; others are recomputed.
 PROGRAM_BYTES = 384 << 20
 #: A robot's program under more constraints starts from a kept one at the sub-step where they differ.
@@ -232,6 +235,22 @@ def _nbytes(dp: ConstrainedDP | ConstrainedObserverDP) -> int:
     return sum(a.nbytes for a in arrays if isinstance(a, np.ndarray))
 
 
+def _kept_out(path: tuple[int, ...], kinds: frozenset[str], problem: Problem) -> set[tuple]:
+    """Constraint items that keep another robot out of conflict with ``path``."""
+    out: set[tuple] = set()
+    nbrs = problem.workspace.neighbours
+    for k in range(1, len(path)):
+        u, v = path[k - 1], path[k]
+        if "vertex" in kinds:
+            out.add(("cell", v, k))
+        if u != v and "swap" in kinds:
+            out.add(("move", v, u, k))
+        if u != v and "follow" in kinds:  # nobody enters the cell it leaves, nor leaves the one it enters
+            out.update(("move", x, u, k) for x in nbrs[u])
+            out.update(("move", v, y, k) for y in nbrs[v])
+    return out
+
+
 # -- the high level ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Variant:
@@ -277,6 +296,8 @@ class CBS:
         self.generated = 0
         self.best: _Node | None = None  # the cheapest conflict-free node met, not yet proved optimal
         self.no_atoms = len(self.tables.model.truth) == 1  # only one-robot clauses: costs simply add up
+        self.t0 = time.perf_counter()
+        self.tried = False  # whether the incumbent was looked for
 
     def _node(self, cons: tuple[frozenset, ...]) -> _Node | None:
         self.generated += 1
@@ -333,6 +354,37 @@ class CBS:
         assert best is not None
         return best[1], best[2]
 
+    def _incumbent(self, node: _Node) -> None:
+        """Look for a conflict-free plan from ``node``'s by planning robots one by one (once per search).
+
+        Each robot keeps its table entry (so the task still holds) and its path when that meets
+        the robots fixed before it; otherwise it is planned again avoiding them. Robots without a
+        conflict go first. The plan found is only an incumbent: the search goes on for the optimum.
+        """
+        if self.tried:
+            return
+        self.tried = True
+        busy = {r for c in node.found for r in (c.a, c.b)}
+        order = sorted(range(len(node.paths)), key=lambda j: (j in busy, j))
+        avoid: set[tuple] = set()
+        source: list[tuple[frozenset, int]] = list(node.source)
+        paths: list[tuple[int, ...]] = list(node.paths)
+        cost = 0.0
+        for j in order:
+            cons, entry = node.source[j]
+            if not satisfies(paths[j], frozenset(avoid)):
+                cons = frozenset(avoid)
+                tab = self.tables.table(j, cons)[0]
+                if tab[entry] >= self.tables.model.inf:
+                    return
+                paths[j] = tuple(self.tables.path(j, cons, entry)[0])
+            cost += float(self.tables.table(j, cons)[0][entry])
+            source[j] = (cons, entry)
+            avoid |= _kept_out(paths[j], self.kinds, self.problem)
+        found = conflicts(paths, self.kinds)
+        if not found and (self.best is None or cost < self.best.cost):
+            self.best = _Node(cost, 0, next(self.seq), node.cons, source, paths, [])
+
     def _stop(self) -> bool:
         return (
             self.expanded >= NODE_LIMIT
@@ -358,8 +410,16 @@ class CBS:
                     bound = node.cost
                     if not node.found:
                         return "optimal", node, node.cost
+                    if self.best is not None and self.best.cost <= node.cost + 1e-9:
+                        return "optimal", self.best, node.cost  # no open node is cheaper than the plan in hand
+                    if self.expanded >= NODE_LIMIT and self.best is None:
+                        self._incumbent(node)  # a plan to return: the clock has not run out
                     if self._stop():
                         break
+                    if self.best is None and (
+                        self.expanded == INCUMBENT_NODES or time.perf_counter() - self.t0 > INCUMBENT_SECONDS
+                    ):
+                        self._incumbent(node)
                     self.expanded += 1
                     _, kids = self._choose(node)
                     # bypass: a child as cheap as its parent with fewer conflicts lends the parent its plan,
