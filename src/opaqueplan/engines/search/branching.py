@@ -74,16 +74,17 @@ def conflicts(paths: list[tuple[int, ...]], kinds: frozenset[str], first_only: b
             lk = leave[order]
             want = k * n + dst[r, t]
             at = np.searchsorted(lk, want, side="right") - 1  # the last robot leaving the entered cell
-            hit = (at >= 0) & (lk[np.clip(at, 0, None)] == want)
-            for i in np.flatnonzero(hit):
-                a, j = int(r[i]), int(order[at[i]])
-                b = int(r[j])
-                swap = int(dst[b, t[i]]) == int(src[a, t[i]])
-                if swap and "swap" in kinds:
-                    if a < b:
-                        rows.append((int(k[i]), 1, a, "swap", b, int(dst[a, t[i]]), int(src[a, t[i]])))
-                elif "follow" in kinds:
-                    rows.append((int(k[i]), 1, a, "follow", b, int(dst[a, t[i]]), int(src[a, t[i]])))
+            hit = np.flatnonzero((at >= 0) & (lk[np.clip(at, 0, None)] == want))
+            a, ti = r[hit], t[hit]
+            b = r[order[at[hit]]]
+            swap = dst[b, ti] == src[a, ti]
+            keep = (swap & (a < b)) if "swap" in kinds else np.zeros(len(hit), dtype=bool)
+            if "follow" in kinds:
+                keep |= ~swap if "swap" in kinds else np.ones(len(hit), dtype=bool)
+            for i in np.flatnonzero(keep):
+                kind = "swap" if swap[i] and "swap" in kinds else "follow"
+                x, y, tt = int(a[i]), int(b[i]), int(ti[i])
+                rows.append((tt + 1, 1, x, kind, y, int(dst[x, tt]), int(src[x, tt])))
     rows.sort()
     out = [Conflict(kind, a, b, k, c, o) for k, _, a, kind, b, c, o in rows]
     return out[:1] if first_only else out

@@ -142,6 +142,8 @@ class Tables:
         self.alias: dict[tuple[int, frozenset], frozenset] = {}
         self.programs: OrderedDict[tuple[int, frozenset], ConstrainedDP] = OrderedDict()
         self.sizes: dict[tuple[int, frozenset], int] = {}  # bytes of each kept program
+        self.held = 0  # their sum
+        self.kept: list[set[frozenset]] = [set() for _ in problem.robots]  # constraints of each robot's kept programs
         self.paths: dict[tuple[int, frozenset, int], tuple[list[int], list[int] | None]] = {}
         self.runs = 0
 
@@ -161,10 +163,13 @@ class Tables:
         dp.advance(2 * self.h)
         self.runs += 1
         self.programs[key] = dp
+        self.kept[j].add(cons)
         self.sizes[key] = _nbytes(dp)
-        while len(self.programs) > 1 and sum(self.sizes.values()) > PROGRAM_BYTES:  # the least recently used go
+        self.held += self.sizes[key]
+        while len(self.programs) > 1 and self.held > PROGRAM_BYTES:  # the least recently used go
             old, _ = self.programs.popitem(last=False)
-            del self.sizes[old]
+            self.held -= self.sizes.pop(old)
+            self.kept[old[0]].discard(old[1])
         return dp
 
     def _base(self, j: int, cons: frozenset) -> tuple[ConstrainedDP | None, int]:
@@ -172,8 +177,9 @@ class Tables:
         and the first sub-step where they differ (a child's program starts from its parent's)."""
         best: ConstrainedDP | None = None
         k = 2 if FORK else 1 << 30  # forking at layer 0 or 1 saves nothing
-        for (i, c), dp in self.programs.items():
-            if i == j and type(dp) is ConstrainedDP and c < cons:
+        for c in self.kept[j]:
+            dp = self.programs[(j, c)]
+            if type(dp) is ConstrainedDP and c < cons:
                 first = first_step(cons - c)
                 if first > k:
                     best, k = dp, first
