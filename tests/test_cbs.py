@@ -231,3 +231,9 @@ def test_a_clock_stopping_a_robot_program_returns_what_was_met(monkeypatch):
     calls.clear()
     with pytest.raises(LimitError, match="stopped"):  # stopped before any plan was met
         opaqueplan.solve(swap("avoid", 4), engine="search")
+
+
+def test_the_search_stops_at_the_memory_limit_with_a_plan(monkeypatch):
+    monkeypatch.setattr(cbs, "_resident", lambda: 1 << 50)
+    res, plan = _cbs_plan(swap("avoid", 4, rows=2))
+    assert res.status == "feasible" and plan.cost == 6 and "stopped at the memory limit" in res.stats.notes[0]

@@ -27,6 +27,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +50,7 @@ class Conflict:
 _RANK = {"vertex": 0, "swap": 1, "follow": 1}
 
 
-def conflicts(paths: list[tuple[int, ...]], kinds: frozenset[str], first_only: bool = False) -> list[Conflict]:
+def conflicts(paths: Sequence[Sequence[int]], kinds: frozenset[str], first_only: bool = False) -> list[Conflict]:
     """Conflicts between real paths, earliest marking first (then vertex before moves, then robot order)."""
     if not kinds or len(paths) < 2:
         return []
@@ -135,7 +136,7 @@ def disjoint(c: Conflict, problem: Problem) -> tuple[int, Items, Items, Items]:
     return x, must, frozenset(others), _enter(problem, c.cell, k)
 
 
-def satisfies(path: tuple[int, ...] | list[int], items: Items) -> bool:
+def satisfies(path: Sequence[int] | np.ndarray, items: Items) -> bool:
     """Whether a real path meets constraint items."""
     for it in items:
         if it[0] == "cell":

@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import os
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -67,6 +68,7 @@ from ...problem import Problem
 from ...secrecy import plain_secret
 from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
 from ..base import EngineResult, SolveOptions, report_phase
+from ..sizes import default_memory_limit
 from .branching import Conflict, branches, conflicts, disjoint, satisfies
 from .combine import combine
 from .constrained import (
@@ -81,6 +83,8 @@ from .model import Model, compile_problem
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
 NODE_LIMIT = 200_000
+#: Conflicts of a node examined for a cardinal one.
+CHOICES = 8
 #: Expansions (or seconds) after which a conflict-free plan is looked for by planning robots in turn.
 INCUMBENT_NODES = 200
 INCUMBENT_SECONDS = 5.0
@@ -144,7 +148,7 @@ class Tables:
         self.sizes: dict[tuple[int, frozenset], int] = {}  # bytes of each kept program
         self.held = 0  # their sum
         self.kept: list[set[frozenset]] = [set() for _ in problem.robots]  # constraints of each robot's kept programs
-        self.paths: dict[tuple[int, frozenset, int], tuple[list[int], list[int] | None]] = {}
+        self.paths: dict[tuple[int, frozenset, int], tuple[np.ndarray, list[int] | None]] = {}
         self.runs = 0
 
     def _program(self, j: int, cons: frozenset) -> ConstrainedDP:
@@ -227,11 +231,13 @@ class Tables:
         self.alias[key] = self.alias.get((j, cons), cons)
         return True
 
-    def path(self, j: int, cons: frozenset, entry: int) -> tuple[list[int], list[int] | None]:
+    def path(self, j: int, cons: frozenset, entry: int) -> tuple[np.ndarray, list[int] | None]:
+        """Robot j's path (an array every node that uses it shares) and its twin's, under ``cons``."""
         key = (j, self.alias.get((j, cons), cons), entry)
         if key not in self.paths:
             state = int(self.table(j, cons)[1][entry])
-            self.paths[key] = self._program(j, cons).path(2 * self.h, state)
+            real, twin = self._program(j, cons).path(2 * self.h, state)
+            self.paths[key] = (np.asarray(real, dtype=np.int32), twin)  # compact: nodes hold many
         return self.paths[key]
 
 
@@ -246,7 +252,7 @@ def _kept_out(path: tuple[int, ...], kinds: frozenset[str], problem: Problem) ->
     out: set[tuple] = set()
     nbrs = problem.workspace.neighbours
     for k in range(1, len(path)):
-        u, v = path[k - 1], path[k]
+        u, v = int(path[k - 1]), int(path[k])
         if "vertex" in kinds:
             out.add(("cell", v, k))
         if u != v and "swap" in kinds:
@@ -255,6 +261,15 @@ def _kept_out(path: tuple[int, ...], kinds: frozenset[str], problem: Problem) ->
             out.update(("move", x, u, k) for x in nbrs[u])
             out.update(("move", v, y, k) for y in nbrs[v])
     return out
+
+
+def _resident() -> int:
+    """Bytes of memory this process holds now (0 where the system does not say)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
 
 
 # -- the high level ------------------------------------------------------------------------------
@@ -283,7 +298,7 @@ class _Node:
     seq: int
     cons: tuple[frozenset, ...] = field(compare=False)
     source: list[tuple[frozenset, int]] = field(compare=False)  # per robot: the constraints and entry of its path
-    paths: list[tuple[int, ...]] = field(compare=False)
+    paths: list[np.ndarray] = field(compare=False)  # per robot: its path (shared with the tables)
     found: list[Conflict] = field(compare=False)
 
 
@@ -303,6 +318,8 @@ class CBS:
         self.best: _Node | None = None  # the cheapest conflict-free node met, not yet proved optimal
         self.no_atoms = len(self.tables.model.truth) == 1  # only one-robot clauses: costs simply add up
         self.t0 = time.perf_counter()
+        self.memory_limit = options.memory_limit or default_memory_limit()
+        self.why = ""  # what stopped the search early, if a limit of its own did
         self.tried = False  # whether the incumbent was looked for
 
     def _node(self, cons: tuple[frozenset, ...]) -> _Node | None:
@@ -317,9 +334,10 @@ class CBS:
             cost, entries = combine(tabs, self.tables.model.truth, inf)
         if not np.isfinite(cost):
             return None
-        paths = [tuple(self.tables.path(j, c, e)[0]) for j, (c, e) in enumerate(zip(cons, entries))]
+        paths = [self.tables.path(j, c, e)[0] for j, (c, e) in enumerate(zip(cons, entries))]
         found = conflicts(paths, self.kinds)
-        node = _Node(cost, len(found), next(self.seq), cons, list(zip(cons, entries)), paths, found)
+        # the first few conflicts are all a node needs (to choose one); the rest only count
+        node = _Node(cost, len(found), next(self.seq), cons, list(zip(cons, entries)), paths, found[:CHOICES])
         if not found and (self.best is None or cost < self.best.cost):
             self.best = node
         return node
@@ -339,18 +357,15 @@ class CBS:
         self.tables.same_table(x, node.cons[x], must - node.cons[x])  # x's plan does its part already
         no[x] = no[x] | ban
         for y, path in enumerate(node.paths):
-            if y == x:
-                continue
-            # a robot in the way replans; the others take the bans where their table stays the same
             more = others - node.cons[y]
-            if more and (not satisfies(path, more) or self.tables.same_table(y, node.cons[y], more)):
+            if y != x and more and not satisfies(path, more):  # a robot in the way replans
                 yes[y] = node.cons[y] | more
         return [tuple(yes), tuple(no)]
 
     def _choose(self, node: _Node) -> tuple[Conflict, list[_Node | None]]:
         """The conflict to branch on (cardinal ones first, if asked) and its children."""
         best: tuple[int, Conflict, list[_Node | None]] | None = None
-        for c in node.found[: 8 if self.variant.cardinal else 1]:  # a cardinal one is usually among the first
+        for c in node.found[: CHOICES if self.variant.cardinal else 1]:  # a cardinal one is usually among the first
             kids = [self._node(cons) for cons in self._split(node, c)]
             rises = sum(k is None or k.cost > node.cost + 1e-9 for k in kids)
             if best is None or rises > best[0]:
@@ -374,7 +389,7 @@ class CBS:
         order = sorted(range(len(node.paths)), key=lambda j: (j in busy, j))
         avoid: set[tuple] = set()
         source: list[tuple[frozenset, int]] = list(node.source)
-        paths: list[tuple[int, ...]] = list(node.paths)
+        paths = list(node.paths)
         cost = 0.0
         for j in order:
             cons, entry = node.source[j]
@@ -383,7 +398,7 @@ class CBS:
                 tab = self.tables.table(j, cons)[0]
                 if tab[entry] >= self.tables.model.inf:
                     return
-                paths[j] = tuple(self.tables.path(j, cons, entry)[0])
+                paths[j] = self.tables.path(j, cons, entry)[0]
             cost += float(self.tables.table(j, cons)[0][entry])
             source[j] = (cons, entry)
             avoid |= _kept_out(paths[j], self.kinds, self.problem)
@@ -392,11 +407,13 @@ class CBS:
             self.best = _Node(cost, 0, next(self.seq), node.cons, source, paths, [])
 
     def _stop(self) -> bool:
-        return (
-            self.expanded >= NODE_LIMIT
-            or limits.expired()
-            or (self.deadline is not None and time.perf_counter() > self.deadline)
-        )
+        if self.expanded % 64 == 0 and _resident() > self.memory_limit:
+            self.why = f"stopped at the memory limit ({self.memory_limit / 2**30:.1f} GiB)"
+            return True
+        return self.expanded >= NODE_LIMIT or self._late()
+
+    def _late(self) -> bool:
+        return limits.expired() or (self.deadline is not None and time.perf_counter() > self.deadline)
 
     def run(self) -> tuple[str, _Node | None, float]:
         """(status, conflict-free node or None, lower bound).
@@ -418,9 +435,9 @@ class CBS:
                         return "optimal", node, node.cost
                     if self.best is not None and self.best.cost <= node.cost + 1e-9:
                         return "optimal", self.best, node.cost  # no open node is cheaper than the plan in hand
-                    if self.expanded >= NODE_LIMIT and self.best is None:
-                        self._incumbent(node)  # a plan to return: the clock has not run out
                     if self._stop():
+                        if self.best is None and not self._late():
+                            self._incumbent(node)  # a plan to return: the clock has not run out
                         break
                     if self.best is None and (
                         self.expanded == INCUMBENT_NODES or time.perf_counter() - self.t0 > INCUMBENT_SECONDS
@@ -474,7 +491,7 @@ def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search", pla
     elapsed = time.perf_counter() - t0 - build
     notes = (
         f"conflict-based search: {search.expanded} nodes expanded, {search.generated} generated, "
-        f"{search.tables.runs} robot programs run",
+        f"{search.tables.runs} robot programs run" + (f"; {search.why}" if search.why else ""),
     )
     gap = None
     if node is not None and status == "feasible" and np.isfinite(bound):
@@ -495,7 +512,7 @@ def solve_cbs(problem: Problem, options: SolveOptions, name: str = "search", pla
         twin = search.tables.path(j, c, e)[1]
         if twin is not None:
             twins[j] = tuple(twin)
-    return EngineResult(status, h, tuple(node.paths), twins, node.cost, stats)
+    return EngineResult(status, h, tuple(tuple(int(c) for c in p) for p in node.paths), twins, node.cost, stats)
 
 
 def _plain(problem: Problem, name: str, t0: float) -> EngineResult | None:
