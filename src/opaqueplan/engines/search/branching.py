@@ -148,3 +148,19 @@ def satisfies(path: Sequence[int] | np.ndarray, items: Items) -> bool:
         elif path[it[3] - 1] == it[1] and path[it[3]] == it[2]:
             return False
     return True
+
+
+def kept_out(path: Sequence[int], kinds: frozenset[str], problem: Problem) -> set[tuple]:
+    """Constraint items that keep another robot out of conflict with ``path``."""
+    out: set[tuple] = set()
+    nbrs = problem.workspace.neighbours
+    for k in range(1, len(path)):
+        u, v = int(path[k - 1]), int(path[k])
+        if "vertex" in kinds:
+            out.add(("cell", v, k))
+        if u != v and "swap" in kinds:
+            out.add(("move", v, u, k))
+        if u != v and "follow" in kinds:  # nobody enters the cell it leaves, nor leaves the one it enters
+            out.update(("move", x, u, k) for x in nbrs[u])
+            out.update(("move", v, y, k) for y in nbrs[v])
+    return out

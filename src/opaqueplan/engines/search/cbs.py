@@ -57,7 +57,6 @@ import heapq
 import itertools
 import os
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,21 +64,11 @@ import numpy as np
 from ... import limits
 from ...plan import SolveStats
 from ...problem import Problem
-from ...secrecy import plain_secret
-from ...spec import And, Const, Formula, atoms, conjuncts, truth_table
 from ..base import EngineResult, SolveOptions, report_phase
 from ..sizes import default_memory_limit
-from .branching import Conflict, branches, conflicts, disjoint, satisfies
+from .branching import Conflict, branches, conflicts, disjoint, kept_out, satisfies
 from .combine import combine
-from .constrained import (
-    ConstrainedDP,
-    ConstrainedObserverDP,
-    ConstrainedTupleDP,
-    Constraints,
-    constrained_strong,
-    first_step,
-)
-from .model import Model, compile_problem
+from .tables import Tables
 
 #: Constraint-tree nodes expanded before the search gives up (with its best plan, if any).
 NODE_LIMIT = 200_000
@@ -88,179 +77,6 @@ CHOICES = 8
 #: Expansions (or seconds) after which a conflict-free plan is looked for by planning robots in turn.
 INCUMBENT_NODES = 200
 INCUMBENT_SECONDS = 5.0
-#: Bytes of robot programs kept for paths and as the start of their children's; others are recomputed.
-PROGRAM_BYTES = 384 << 20
-#: A robot's program under more constraints starts from a kept one at the sub-step where they differ.
-FORK = True
-#: A table with up to this many finite entries is checked path by path for constraints it already meets.
-ALIAS_ENTRIES = 4
-
-
-# -- the task split: one-robot clauses filter that robot, the rest is combined --------------
-def split_task(problem: Problem) -> tuple[Formula, dict[str, list[Formula]]]:
-    """The clauses the combination step needs, and per robot the top-level clauses only about its final cell."""
-    shared: list[Formula] = []
-    local: dict[str, list[Formula]] = {}
-    for c in conjuncts(problem.task):
-        ats = atoms(c)
-        robots = {a.robot for a in ats}
-        if ats and len(robots) == 1 and None not in robots and all(a.kind == "final" for a in ats):
-            local.setdefault(next(iter(robots)), []).append(c)  # type: ignore[arg-type]
-        else:
-            shared.append(c)
-    task: Formula = Const(True) if not shared else shared[0] if len(shared) == 1 else And(tuple(shared))
-    return task, local
-
-
-def final_cells(problem: Problem, clauses: list[Formula]) -> np.ndarray:
-    """Cells in which a robot's final-cell clauses all hold."""
-    f = clauses[0] if len(clauses) == 1 else And(tuple(clauses))
-    order = atoms(f)
-    table = truth_table(f, order)
-    ok = np.zeros(problem.net.n_places, dtype=bool)
-    for c in range(problem.net.n_places):
-        mask = sum(1 << i for i, a in enumerate(order) if c in problem.regions[a.region])
-        ok[c] = table[mask]
-    return ok
-
-
-# -- per-robot tables under constraints --------------------------------------------------------
-class Tables:
-    """Each robot's least cost per atom set under a set of constraints, and the paths behind them."""
-
-    def __init__(self, problem: Problem, h: int) -> None:
-        self.problem = problem
-        self.h = h
-        shared, local = split_task(problem)
-        self.model: Model = compile_problem(problem.replace(task=shared))
-        m = self.model
-        self.final_ok = [final_cells(problem, local[r]) if r in local else None for r in problem.robots]
-        # bits a robot may set: team-level atoms and its own
-        order = (*m.visit_atoms, *m.final_atoms)
-        self.own = [sum(1 << i for i, a in enumerate(order) if a.robot is None or a.robot == r) for r in problem.robots]
-        self.secret = set(problem.secret_index)
-        # secret robots asked for more than the paper's notion run over the intruder's estimate
-        self.strong = {j for j in self.secret if not plain_secret(problem, problem.robots[j])}
-        self.tables: dict[tuple[int, frozenset], tuple[np.ndarray, np.ndarray]] = {}
-        # constraints whose table is that of fewer constraints (its paths already meet the rest)
-        self.alias: dict[tuple[int, frozenset], frozenset] = {}
-        self.programs: OrderedDict[tuple[int, frozenset], ConstrainedDP] = OrderedDict()
-        self.sizes: dict[tuple[int, frozenset], int] = {}  # bytes of each kept program
-        self.held = 0  # their sum
-        self.kept: list[set[frozenset]] = [set() for _ in problem.robots]  # constraints of each robot's kept programs
-        self.paths: dict[tuple[int, frozenset, int], tuple[np.ndarray, list[int] | None]] = {}
-        self.runs = 0
-
-    def _program(self, j: int, cons: frozenset) -> ConstrainedDP:
-        cons = self.alias.get((j, cons), cons)
-        key = (j, cons)
-        dp = self.programs.get(key)
-        if dp is not None:
-            self.programs.move_to_end(key)
-            return dp
-        cons_ = Constraints.of(cons)
-        if j in self.strong:
-            dp: ConstrainedDP | ConstrainedObserverDP | ConstrainedTupleDP = constrained_strong(self.model, j, cons_)
-        else:
-            base, k = self._base(j, cons)
-            dp = ConstrainedDP(self.model, j, j in self.secret, cons_) if base is None else base.fork(cons_, k - 1)
-        dp.advance(2 * self.h)
-        self.runs += 1
-        self.programs[key] = dp
-        self.kept[j].add(cons)
-        self.sizes[key] = _nbytes(dp)
-        self.held += self.sizes[key]
-        while len(self.programs) > 1 and self.held > PROGRAM_BYTES:  # the least recently used go
-            old, _ = self.programs.popitem(last=False)
-            self.held -= self.sizes.pop(old)
-            self.kept[old[0]].discard(old[1])
-        return dp
-
-    def _base(self, j: int, cons: frozenset) -> tuple[ConstrainedDP | None, int]:
-        """A kept program of robot j under fewer constraints that agrees with ``cons`` the longest,
-        and the first sub-step where they differ (a child's program starts from its parent's)."""
-        best: ConstrainedDP | None = None
-        k = 2 if FORK else 1 << 30  # forking at layer 0 or 1 saves nothing
-        for c in self.kept[j]:
-            dp = self.programs[(j, c)]
-            if type(dp) is ConstrainedDP and c < cons:
-                first = first_step(cons - c)
-                if first > k:
-                    best, k = dp, first
-        return best, k
-
-    def table(self, j: int, cons: frozenset) -> tuple[np.ndarray, np.ndarray]:
-        """(cost, end state) per atom set of robot j under ``cons``."""
-        key = (j, cons)
-        if key in self.tables:
-            return self.tables[key]
-        dp = self._program(j, cons)
-        m, M = self.model, dp.M
-        V = dp.V[: len(dp.index) * M]
-        live = np.flatnonzero(m.inf > V)
-        pairs = live // M
-        keep = dp._end_ok(pairs)
-        if self.final_ok[j] is not None:
-            keep &= self.final_ok[j][dp.index.real[pairs]]
-        live = live[keep]
-        ent = dp._entries(live) & self.own[j]
-        cost = np.full(dp.size, m.inf)
-        vals = V[live].astype(float)
-        np.minimum.at(cost, ent, vals)
-        state = np.full(dp.size, -1, dtype=np.int64)
-        hit = vals == cost[ent]
-        state[ent[hit]] = live[hit]
-        self.tables[key] = (cost, state)
-        return cost, state
-
-    def same_table(self, j: int, cons: frozenset, more: frozenset) -> bool:
-        """Whether robot j's table under ``cons | more`` is its table under ``cons`` (then noted as such).
-
-        True when every finite entry's path already meets ``more``: extra constraints only remove
-        paths, so no cost can fall, and none rises since its path remains. Checked only for tables
-        with few finite entries (their paths are at hand).
-        """
-        key = (j, cons | more)
-        if key in self.tables:
-            return True  # computed already: the constraints cost nothing more
-        cost = self.table(j, cons)[0]
-        finite = np.flatnonzero(cost < self.model.inf)
-        if len(finite) > ALIAS_ENTRIES or not all(satisfies(self.path(j, cons, int(e))[0], more) for e in finite):
-            return False
-        self.tables[key] = self.tables[(j, cons)]
-        self.alias[key] = self.alias.get((j, cons), cons)
-        return True
-
-    def path(self, j: int, cons: frozenset, entry: int) -> tuple[np.ndarray, list[int] | None]:
-        """Robot j's path (an array every node that uses it shares) and its twin's, under ``cons``."""
-        key = (j, self.alias.get((j, cons), cons), entry)
-        if key not in self.paths:
-            state = int(self.table(j, cons)[1][entry])
-            real, twin = self._program(j, cons).path(2 * self.h, state)
-            self.paths[key] = (np.asarray(real, dtype=np.int32), twin)  # compact: nodes hold many
-        return self.paths[key]
-
-
-def _nbytes(dp: ConstrainedDP | ConstrainedObserverDP) -> int:
-    """About the memory a program holds: its arrays, its undo log and its index."""
-    arrays = [*vars(dp).values(), *(a for entry in dp.log for a in entry), *vars(dp.index).values()]
-    return sum(a.nbytes for a in arrays if isinstance(a, np.ndarray))
-
-
-def _kept_out(path: tuple[int, ...], kinds: frozenset[str], problem: Problem) -> set[tuple]:
-    """Constraint items that keep another robot out of conflict with ``path``."""
-    out: set[tuple] = set()
-    nbrs = problem.workspace.neighbours
-    for k in range(1, len(path)):
-        u, v = int(path[k - 1]), int(path[k])
-        if "vertex" in kinds:
-            out.add(("cell", v, k))
-        if u != v and "swap" in kinds:
-            out.add(("move", v, u, k))
-        if u != v and "follow" in kinds:  # nobody enters the cell it leaves, nor leaves the one it enters
-            out.update(("move", x, u, k) for x in nbrs[u])
-            out.update(("move", v, y, k) for y in nbrs[v])
-    return out
 
 
 def _resident() -> int:
@@ -401,7 +217,7 @@ class CBS:
                 paths[j] = self.tables.path(j, cons, entry)[0]
             cost += float(self.tables.table(j, cons)[0][entry])
             source[j] = (cons, entry)
-            avoid |= _kept_out(paths[j], self.kinds, self.problem)
+            avoid |= kept_out(paths[j], self.kinds, self.problem)
         found = conflicts(paths, self.kinds)
         if not found and (self.best is None or cost < self.best.cost):
             self.best = _Node(cost, 0, next(self.seq), node.cons, source, paths, [])
