@@ -98,12 +98,13 @@ class Variant:
     part of the conflict or not. The default is what measured fastest (``benchmarks/bench_cbs.py``).
     """
 
-    cardinal: bool = True
-    bypass: bool = True
+    cardinal: bool = False
+    bypass: bool = False
     disjoint: bool = False
 
 
-#: The variant :func:`solve_cbs` uses.
+#: The variant :func:`solve_cbs` uses: none of the three measured faster on the dense MAPF and secret
+#: instances of ``benchmarks/bench_cbs.py`` (docs/search.md), so all are off.
 VARIANT = Variant()
 
 
