@@ -159,3 +159,19 @@ def test_export_writes_the_stronger_model_and_paper_ilp_refuses_it(cli, write, t
     assert r.code == 2 and r.err.count("\n") == 1
     assert ("engine paper-ilp: security.k, security.spread go beyond the paper's model; "
             "use engine search or ilp") in r.err
+
+
+def test_the_cli_writes_an_ilp_plan_with_its_twins_and_verify_accepts_it(cli, write, tmp_path):
+    import json
+
+    text = PAPER_YAML.replace("hide: final}", "hide: final, k: 3, spread: 2, sensitive: [P3], "
+                                              "intruder: {knows_task: true}}")
+    path = write(text.replace("horizon: 4", "horizon: 6"))
+    out = tmp_path / "plan.json"
+    r = cli("solve", path, "--engine", "ilp", "--json", out)
+    assert r.code == 0, r.err
+    twins = json.loads(out.read_text())["robots"]["r1"]["twins"]
+    assert len(twins) == 2 and len({t["path"][-1] for t in twins}) == 2
+    assert not any("s13" in t["path"] for t in twins)  # P3, sensitive
+    r = cli("verify", path, out)
+    assert r.code == 0 and "every secret robot is hidden" in r.out
