@@ -75,7 +75,7 @@ NODE_LIMIT = 200_000
 #: Conflicts of a node examined for a cardinal one.
 CHOICES = 8
 #: Expansions (or seconds) after which a conflict-free plan is looked for by planning robots in turn.
-INCUMBENT_NODES = 200
+INCUMBENT_NODES = 10
 INCUMBENT_SECONDS = 5.0
 
 
