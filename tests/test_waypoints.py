@@ -73,8 +73,9 @@ def test_csv_rows_on_a_grid_are_in_cells():
 
 def test_bad_step_and_file_name_are_refused(tmp_path, depot):
     problem, plan = depot
-    with pytest.raises(ScenarioError, match=r"--step-seconds: must be a positive number of seconds, got 0"):
-        waypoints(problem, plan, 0)
+    for bad in (0, -1.0, float("nan"), float("inf"), 1e-12, True, "2"):
+        with pytest.raises(ScenarioError, match=r"--step-seconds: must be a positive finite number of seconds"):
+            waypoints(problem, plan, bad)
     with pytest.raises(ScenarioError, match=r"--waypoints: .* must end in .csv or .yaml"):
         write_waypoints(tmp_path / "w.txt", problem, plan, 1.0)
     write_waypoints(tmp_path / "w.csv", problem, plan, 1.0)
@@ -99,4 +100,17 @@ def test_export_refuses_a_bad_waypoint_file_or_step(cli, tmp_path):
     r = cli("export", DEPOT, "--waypoints", tmp_path / "w.txt")
     assert r.code == 2 and "--waypoints:" in r.err and "must end in .csv or .yaml" in r.err
     r = cli("export", DEPOT, "--waypoints", tmp_path / "w.csv", "--step-seconds", "-1")
-    assert r.code == 2 and "--step-seconds: must be a positive number" in r.err
+    assert r.code == 2 and "--step-seconds: must be a positive finite number" in r.err
+
+
+def test_export_checks_every_option_before_writing_any_file(cli, tmp_path):
+    plan_json = tmp_path / "depot.json"
+    assert cli("solve", DEPOT, "-e", "search", "-q", "--json", plan_json).code == 0
+    wp = tmp_path / "w.csv"
+    for extra, key in (
+        (("--model", tmp_path / "m.txt"), "--model: "),
+        (("--step-seconds", "inf"), "--step-seconds: "),
+    ):
+        r = cli("export", DEPOT, "--plan", plan_json, "--waypoints", wp, "--pnml", tmp_path / "n.pnml", *extra)
+        assert r.code == 2 and r.err.startswith(f"error: {key}"), r.err
+        assert not wp.exists() and not (tmp_path / "n.pnml").exists() and not (tmp_path / "m.mps").exists()

@@ -339,6 +339,31 @@ def export(
     problem = load(scenario)
     for opt, path in (("--model", output), ("--pnml", pnml), ("--waypoints", waypoints)):
         check_output(path, opt, force, (scenario, *((plan_file,) if plan_file else ())))
+    # every option is checked before anything is solved or written: a bad one leaves no file behind
+    if output is not None and output.suffix.lower() not in (".mps", ".lp"):
+        raise ScenarioError(f"--model: {str(output)!r} must end in .mps or .lp")
+    if waypoints is not None:
+        from .waypoints import check_step_seconds
+
+        if waypoints.suffix.lower() not in (".csv", ".yaml", ".yml"):
+            raise ScenarioError(f"--waypoints: {str(waypoints)!r} must end in .csv or .yaml")
+        check_step_seconds(step_seconds)
+    model_problem = problem
+    if output is not None:
+        h = _parse_horizon(horizon)
+        if isinstance(h, int):
+            model_problem = problem.replace(horizon=h)
+        if model_problem.horizon is None:
+            raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
+        from .api import pick_engine
+        from .secrecy import require_engine
+
+        if engine == "auto":
+            chosen = pick_engine(model_problem, "auto")
+            # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
+            engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
+            print(f"engine auto: writing the {engine} model")
+        require_engine(model_problem, engine)  # paper-ilp's model has no room for the stronger secrecy options
     if waypoints is not None:
         _export_waypoints(scenario, problem, plan_file, waypoints, step_seconds)
     if pnml is not None:
@@ -347,27 +372,11 @@ def export(
         write_text_atomic(pnml, to_pnml(problem.net, problem))
         print(f"net written to {pnml}")
     if output is not None:
-        if output.suffix.lower() not in (".mps", ".lp"):
-            raise ScenarioError(f"--model: {str(output)!r} must end in .mps or .lp")
-        h = _parse_horizon(horizon)
-        if isinstance(h, int):
-            problem = problem.replace(horizon=h)
-        if problem.horizon is None:
-            raise ScenarioError("--horizon: the scenario's horizon is 'auto'; give a number to export a model")
         from importlib import import_module
 
-        from .api import pick_engine
         from .solvers.highs import HighsBackend
 
-        if engine == "auto":
-            chosen = pick_engine(problem, "auto")
-            # search writes no model: its stand-in is the compact ILP, which auto uses when search does not fit
-            engine = chosen if chosen in ("ilp", "paper-ilp") else "ilp"
-            print(f"engine auto: writing the {engine} model")
-        from .secrecy import require_engine
-
-        require_engine(problem, engine)  # paper-ilp's model has no room for the stronger secrecy options
-        milp = import_module(ENGINES[engine].split(":")[0]).build(problem)
+        milp = import_module(ENGINES[engine].split(":")[0]).build(model_problem)
         HighsBackend().write(milp, str(output), name=problem.name)
         print(f"model written to {output} ({milp.n_cols} variables, {milp.n_rows} rows)")
 
@@ -376,8 +385,6 @@ def _export_waypoints(scenario: Path, problem, plan_file: Path | None, out: Path
     """The verified plan (read, or solved now) as per-robot timed waypoints."""
     from .waypoints import write_waypoints
 
-    if out.suffix.lower() not in (".csv", ".yaml", ".yml"):
-        raise ScenarioError(f"--waypoints: {str(out)!r} must end in .csv or .yaml")
     if plan_file is not None:
         problem, plan = _load_plan(scenario, plan_file)
         if not plan.report.ok:

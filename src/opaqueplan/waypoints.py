@@ -50,10 +50,37 @@ def frame(problem: Problem) -> str:
     return "map" if path_points(problem, [0])[1] is not None else "grid"
 
 
+#: A ROS stamp counts nanoseconds: a shorter sub-step would put distinct markings at one time.
+MIN_STEP_SECONDS = 1e-9
+
+
+def check_step_seconds(step_seconds: object) -> float:
+    """``step_seconds`` as a float: finite and at least a nanosecond, else a :class:`ScenarioError`.
+
+    >>> check_step_seconds(2)
+    2.0
+    >>> try:
+    ...     check_step_seconds(float("inf"))
+    ... except ScenarioError as e:
+    ...     print(e)
+    --step-seconds: must be a positive finite number of seconds (at least 1e-09), got inf
+    """
+    if (
+        isinstance(step_seconds, bool)
+        or not isinstance(step_seconds, (int, float))
+        or not math.isfinite(step_seconds)
+        or not step_seconds >= MIN_STEP_SECONDS
+    ):
+        raise ScenarioError(
+            f"--step-seconds: must be a positive finite number of seconds (at least {MIN_STEP_SECONDS:g}), "
+            f"got {step_seconds!r}"
+        )
+    return float(step_seconds)
+
+
 def waypoints(problem: Problem, plan: Plan, step_seconds: float) -> dict[str, list[Waypoint]]:
     """Per robot, its timed waypoints (see the module docstring)."""
-    if isinstance(step_seconds, bool) or not isinstance(step_seconds, (int, float)) or not step_seconds > 0:
-        raise ScenarioError(f"--step-seconds: must be a positive number of seconds, got {step_seconds!r}")
+    step_seconds = check_step_seconds(step_seconds)
     if problem.workspace.coords is None:
         raise ScenarioError("--waypoints: the workspace is a graph without coordinates")
     ws = problem.workspace
