@@ -53,6 +53,10 @@ def test_collision_modes(value, kinds):
         ("sometimes", r"^collisions: "),
         ("{bump: true}", r"^collisions.bump: unknown kind of conflict"),
         ("{vertex: 3}", r"^collisions"),
+        ("{vertex: 'yes'}", r"^collisions.vertex: must be true or false, got 'yes'$"),
+        ("{swap: 1}", r"^collisions.swap: must be true or false, got 1$"),
+        ("{follow: 'off'}", r"^collisions.follow: must be true or false, got 'off'$"),
+        ("sometimes", r"^collisions: use avoid, ignore or .*, got 'sometimes'$"),
     ],
 )
 def test_bad_collision_modes_name_the_key(value, match):
@@ -140,6 +144,16 @@ collisions: avoid
     p = load(path)
     assert str(p.task) == "final(goal_r1, r1) & final(goal_r2, r2)"
     assert p.workspace.cells[next(iter(p.regions["goal_r1"]))] == p.workspace.cells[p.workspace.resolve([2, 1])]
+
+
+def test_goals_must_be_true_or_false(write):
+    path = write(
+        f"workspace: {{map: {DATA / '3x2.map'}}}\nrobots: {{from_scen: {DATA / '3x2.scen'}, count: 2, goals: 'yes'}}\n"
+    )
+    from opaqueplan.scenario import load
+
+    with pytest.raises(ScenarioError, match=r"^robots.goals: .*, got 'yes'$"):
+        load(path)
 
 
 def test_goals_without_goal_regions_is_an_error():

@@ -84,7 +84,7 @@ class ScenRobots(_Strict):
     from_scen: str
     count: Annotated[StrictInt, Field(ge=1)]
     prefix: str = "r"
-    goals: bool = False
+    goals: StrictBool = False
 
 
 class IntruderSpec(_Strict):
@@ -112,7 +112,8 @@ class ScenarioSpec(_Strict):
     horizon: StrictInt | Literal["auto"] = "auto"
     max_horizon: Annotated[StrictInt, Field(ge=1)] | None = None
     weights: dict[str, FiniteFloat] | None = None
-    collisions: Literal["avoid", "ignore"] | dict[str, bool] = DEFAULT_COLLISIONS
+    # checked by Problem.create (read_collisions), which names the kind and the value
+    collisions: Any = DEFAULT_COLLISIONS
 
     @field_validator("robots", mode="before")
     @classmethod
