@@ -182,3 +182,14 @@ def test_plans_on_ros_maps_are_in_metres():
     geometry = p.workspace.metadata["geometry"]
     assert d["map_xy"][0] == list(geometry.cell_center(*d["xy"][0]))
     assert "in the map frame (m)" in plan.summary()
+
+
+def test_paper_ilp_names_the_engines_that_plan_robot_specific_atoms(cli, write):
+    from opaqueplan.engines import ENGINES, get_engine
+    from opaqueplan.engines.base import ROBOT_ATOM_ENGINES
+
+    assert {n for n in ENGINES if "robot_atoms" in get_engine(n).supports} == set(ROBOT_ATOM_ENGINES)
+    path = write(LINE + "task: final(R, r1)\ncollisions: ignore\n")
+    r = cli("solve", path, "-e", "paper-ilp")
+    assert r.code == 2 and r.err.count("\n") == 1
+    assert r.err.endswith("robot-specific atoms such as final(R, r1) are not supported; use engine search or ilp\n")

@@ -82,7 +82,7 @@ def test_a_sensitive_start_cannot_be_hidden():
 
 def test_paper_ilp_refuses_the_new_options_with_exit_2(write, cli):
     path = write(PAPER_YAML.replace("hide: final}", "hide: final, k: 3}"))
-    with pytest.raises(EngineError, match=r"engine paper-ilp: security\.k go beyond the paper's model; "
+    with pytest.raises(EngineError, match=r"engine paper-ilp: security\.k goes beyond the paper's model; "
                                           r"use engine search or ilp"):
         opaqueplan.solve(opaqueplan.load(path), engine="paper-ilp")
     r = cli("solve", path, "--engine", "paper-ilp")

@@ -168,9 +168,11 @@ def require_engine(problem, engine: str) -> None:
     """Raise :class:`EngineError` when ``engine`` cannot plan ``problem``'s secrecy options."""
     if engine in STRONG_ENGINES or is_plain(problem):
         return
-    keys = ", ".join(f"security.{k}" for k in strong_options(problem))
+    options = strong_options(problem)
+    keys = ", ".join(f"security.{k}" for k in options)
+    verb = "goes" if len(options) == 1 else "go"
     where = f"use engine {' or '.join(STRONG_ENGINES)}" if STRONG_ENGINES else "no engine plans them yet"
-    raise EngineError(f"engine {engine}: {keys} go beyond the paper's model; {where}")
+    raise EngineError(f"engine {engine}: {keys} {verb} beyond the paper's model; {where}")
 
 
 def blocked_cells(problem, robot: str) -> tuple[frozenset[int], frozenset[int]]:

@@ -57,6 +57,10 @@ class Engine(Protocol):
         ...
 
 
+#: Engines whose ``supports`` holds ``"robot_atoms"``, named when another engine refuses such atoms.
+ROBOT_ATOM_ENGINES: tuple[str, ...] = ("search", "ilp")
+
+
 def check_support(problem: Problem, eng: Engine) -> None:
     """Refuse what an engine cannot honour, rather than let it return a plan the verifier rejects.
 
@@ -69,4 +73,7 @@ def check_support(problem: Problem, eng: Engine) -> None:
             f"engine {eng.name}: cannot avoid collisions yet; use collisions: ignore or another engine"
         )
     if problem.robot_atoms and "robot_atoms" not in supports:
-        raise EngineError(f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported")
+        raise EngineError(
+            f"engine {eng.name}: robot-specific atoms such as {problem.robot_atoms[0]} are not supported; "
+            f"use engine {' or '.join(ROBOT_ATOM_ENGINES)}"
+        )
