@@ -197,3 +197,19 @@ def test_every_twin_is_drawn_dashed():
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+@pytest.mark.parametrize("engine", ["search", "ilp"])
+def test_a_k_that_no_path_meets_is_named_not_the_papers_reason(engine):
+    """In one column every move shows e1: the alternatives end on the robot's row parity, 2 cells of 4.
+
+    k = 2 hides the robot; k = 3 cannot, although the alternatives reach every cell.
+    """
+    text = "workspace: {grid: {rows: 4, cols: 1}}\nobservation: {labels: column}\nrobots: {r1: s1}\nhorizon: 4\n"
+    assert opaqueplan.solve(opaqueplan.loads(text + "security: {secret: [r1]}\n"), engine=engine).cost == 2
+    with pytest.raises(InfeasibleError) as info:
+        opaqueplan.solve(opaqueplan.loads(text + "security: {secret: [r1], k: 3}\n"), engine=engine)
+    assert info.value.reasons == (
+        "secret robot r1 cannot be hidden as asked (k = 3) on any path at any horizon: no trajectory "
+        "leaves the intruder an estimate of its final cell that meets it",
+    )

@@ -189,8 +189,7 @@ def explain(
                            f"(from horizon {found} it can)")
         else:
             tail = "at any horizon" if dp.stationary else f"up to horizon {limit}"
-            reasons.append(f"secret robot {name} cannot be hidden on any path {tail}: every trajectory "
-                           f"with its observations ends in the {what} the intruder expects")
+            reasons.append(_never_hidden(problem, j, tail, what))
     if reasons:
         return tuple(reasons)
 
@@ -268,6 +267,21 @@ def secrecy_cause(problem: Problem, j: int, h: int, limit: int, model: Model | N
             return (f"secret robot {name} cannot be hidden {level.spread:g} {unit} away within horizon {h}: "
                     f"no cell it can end in lies that far from one its alternatives{restricted} can end in{tail}")
     return None
+
+
+def _never_hidden(problem: Problem, j: int, tail: str, what: str) -> str:
+    """Secret robot j is hidden on no path: the paper's reason, or the stronger requirement that fails."""
+    from ...secrecy import plain_secret
+
+    name = problem.robots[j]
+    if plain_secret(problem, name):
+        return (f"secret robot {name} cannot be hidden on any path {tail}: every trajectory "
+                f"with its observations ends in the {what} the intruder expects")
+    # its alternatives may end in other cells, yet never in enough of them, far enough, innocently
+    level = problem.secrecy_of(name)
+    asked = level.describe() + (", an intruder who knows the task" if problem.knows_task and problem.forbidden else "")
+    return (f"secret robot {name} cannot be hidden as asked ({asked}) on any path {tail}: no trajectory "
+            f"leaves the intruder an estimate of its {what} that meets it")
 
 
 def _forbidden_regions(problem: Problem) -> list[str]:
