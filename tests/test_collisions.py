@@ -67,6 +67,9 @@ def test_bad_collision_modes_name_the_key(value, match):
 def test_read_collisions_refuses_nonsense():
     with pytest.raises(ScenarioError, match="use avoid, ignore"):
         read_collisions(3)
+    with pytest.raises(ScenarioError, match=r"^--collisions: no kind of conflict in ', ,' \(use vertex, swap"):
+        read_collisions(", ,", "--collisions")
+    assert read_collisions("vertex, follow") == {"vertex", "follow"}
 
 
 def test_two_robots_on_one_start_are_refused_under_avoid():

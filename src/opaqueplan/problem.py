@@ -49,7 +49,10 @@ def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:
     frozenset()
     """
     if isinstance(value, str) and "," in value or value in CONFLICTS:  # "vertex,swap" on the command line
-        value = [k.strip() for k in str(value).split(",") if k.strip()]
+        kinds = [k.strip() for k in str(value).split(",") if k.strip()]
+        if not kinds:  # "," names no kind; "ignore" says none
+            raise ScenarioError(f"{key}: no kind of conflict in {shorten(value)} (use {', '.join(CONFLICTS)})")
+        value = kinds
     if value == "avoid":
         return AVOID
     if value == "ignore":
