@@ -141,3 +141,28 @@ def test_net_prints_the_papers_label_sets(cli, write):
     assert "T(e1) = {t2, t3, t4, t16, t17, t18, t30, t31, t32, t44}" in lines
     assert "T(e4) = {t9, t14, t27, t37, t41, t42, t47}" in lines
     assert lines[-1] == "T_u = {t13, t23, t28}"
+
+
+def test_outputs_never_replace_the_files_a_scenario_reads(cli, tmp_path):
+    """The map's YAML and image are inputs too, though the command line names only the scenario."""
+    import numpy as np
+    from PIL import Image
+
+    Image.fromarray(np.full((2, 3), 254, dtype=np.uint8)).save(tmp_path / "m.png")
+    (tmp_path / "m.yaml").write_text(
+        "image: m.png\nresolution: 1.0\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    scen = tmp_path / "s.yaml"
+    scen.write_text("workspace: {ros_map: m.yaml}\nrobots: {r1: s1}\nregions: {G: [s3]}\ntask: final(G)\nhorizon: 3\n")
+    plan = tmp_path / "p.json"
+    assert cli("solve", scen, "-q", "--json", plan).code == 0
+    before = {p: p.read_bytes() for p in (tmp_path / "m.png", tmp_path / "m.yaml")}
+    for args in (
+        ("solve", scen, "--json", tmp_path / "m.yaml"),
+        ("plot", scen, plan, "-o", tmp_path / "m.png"),
+        ("export", scen, "--plan", plan, "--waypoints", tmp_path / "m.yaml"),
+    ):
+        r = cli(*args, "--force")
+        assert r.code == 2 and r.err.count("\n") == 1 and "is an input file; choose another output" in r.err, r.err
+    assert {p: p.read_bytes() for p in before} == before
+    assert cli("plot", scen, plan, "-o", tmp_path / "other.png").code == 0  # any other file is written

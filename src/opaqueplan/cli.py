@@ -417,13 +417,13 @@ def net(
             print(lpn.describe(t))
 
 
-def _load_plan(scenario: Path, plan_file: Path):
-    """Scenario and plan, the plan replayed by the verifier (so estimates are filled in)."""
+def _load_plan(scenario: Path, plan_file: Path, problem=None):
+    """Scenario (unless ``problem`` is it, read already) and plan, replayed by the verifier (estimates filled in)."""
     from .plan import Plan
     from .scenario import load
     from .verify import verify as run_verify
 
-    problem = load(scenario)
+    problem = load(scenario) if problem is None else problem
     plan = Plan.load(plan_file, problem)
     problem = problem.replace(horizon=plan.horizon)
     return problem, plan.with_report(run_verify(problem, plan))
@@ -445,11 +445,10 @@ def plot(
 
     check_format(output, "--output")
     inputs = (scenario,) + ((plan_file,) if plan_file is not None else ())
+    problem, plan = load(scenario), None  # first: the map files it reads are inputs too
     check_output(output, "--output", force, inputs)
-    if plan_file is None:
-        problem, plan = load(scenario), None
-    else:
-        problem, plan = _load_plan(scenario, plan_file)
+    if plan_file is not None:
+        problem, plan = _load_plan(scenario, plan_file, problem)
     _fonts_notice()
     save_plot(problem, plan, output, title=title)
     print(f"picture written to {output}")
@@ -467,10 +466,12 @@ def animate(
 ) -> None:
     """An animated GIF: robots moving sub-step by sub-step, the intruder's estimate evolving."""
     from .plot import check_format
+    from .scenario import load
 
     check_format(output, "--output", (".gif",))
+    problem = load(scenario)  # first: the map files it reads are inputs too
     check_output(output, "--output", force, (scenario, plan_file))
-    problem, plan = _load_plan(scenario, plan_file)
+    problem, plan = _load_plan(scenario, plan_file, problem)
     from .animate import save_animation
 
     _fonts_notice()
@@ -543,11 +544,13 @@ def view(
     force: ForceOpt = False,
 ) -> None:
     """An interactive viewer in one offline HTML file: step through the plan, zoom, hover over cells."""
+    from .scenario import load
     from .view import check_format, save_view
 
     check_format(output, "--output")
+    problem = load(scenario)  # first: the map files it reads are inputs too
     check_output(output, "--output", force, (scenario, plan_file))
-    problem, plan = _load_plan(scenario, plan_file)
+    problem, plan = _load_plan(scenario, plan_file, problem)
     save_view(problem, plan, output)
     print(f"viewer written to {output} (open it in a browser)")
     if not plan.report.ok:

@@ -27,7 +27,7 @@ from typer.core import TyperGroup
 
 from . import limits
 from .errors import OpaqueplanError
-from .files import shorten
+from .files import shorten, tracking_inputs
 
 INTERRUPTED = 130
 
@@ -91,7 +91,7 @@ class Boundary(TyperGroup):
         sys.exit(code if isinstance(code, int) else 0)
 
     def invoke(self, ctx):
-        with limits.run(signals=True):
+        with limits.run(signals=True), tracking_inputs():
             try:
                 return super().invoke(ctx)
             except (OpaqueplanError, limits.TimeUp, KeyboardInterrupt, MemoryError, RecursionError, OSError) as exc:

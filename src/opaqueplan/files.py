@@ -17,7 +17,9 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,10 +48,40 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+#: The files read so far by the command in progress (resolved), set by :func:`tracking_inputs`.
+_inputs_read: ContextVar[set[Path] | None] = ContextVar("opaqueplan_inputs_read", default=None)
+
+
+@contextmanager
+def tracking_inputs() -> Iterator[set[Path]]:
+    """Within it, every file :func:`read_bytes` reads is an input that :func:`check_output` refuses.
+
+    A scenario names more files than the command line does (a map, a ``.scen``
+    file, a ROS map's YAML and image): none of them may be written over.
+
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "m.map"
+    >>> _ = p.write_text("type octile")
+    >>> with tracking_inputs():
+    ...     _ = read_bytes(p, "map")
+    ...     try:
+    ...         check_output(p, "--json", force=True)
+    ...     except Exception as e:
+    ...         print(str(e).endswith("m.map' is an input file; choose another output"))
+    True
+    """
+    token = _inputs_read.set(set())
+    try:
+        yield _inputs_read.get()  # type: ignore[misc]
+    finally:
+        _inputs_read.reset(token)
+
+
 def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
     """Refuse an output path before any work is done, with a one-line error naming ``option``.
 
-    Refused: an input file, a folder, a missing or unwritable folder, and
+    Refused: an input file (one of ``inputs``, or read under :func:`tracking_inputs`), a folder,
+    a missing or unwritable folder, and
     anything but a regular file where one exists (a FIFO, a device); an
     existing regular file only without ``force``.
     """
@@ -58,9 +90,9 @@ def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path
     if path is None:
         return
     name = shorten(str(path))
-    for p in inputs:
-        if p.exists() and path.exists() and path.resolve() == p.resolve():
-            raise ScenarioError(f"{option}: {name} is an input file; choose another output")
+    read = _inputs_read.get() or set()
+    if path.exists() and (path.resolve() in read or any(p.exists() and path.resolve() == p.resolve() for p in inputs)):
+        raise ScenarioError(f"{option}: {name} is an input file; choose another output")
     if path.is_dir():
         raise ScenarioError(f"{option}: {name} is a folder; give a file name")
     if path.exists() or path.is_symlink():
@@ -153,6 +185,8 @@ def read_bytes(path: Path, key: str, what: str = "file") -> bytes:
                 f"{key}: {name} is {_size_text(st.st_size)}, over the {_size_text(limit)} input limit "
                 "(raise OPAQUEPLAN_MAX_FILE_SIZE to read it)"
             )
+        if (read := _inputs_read.get()) is not None:
+            read.add(Path(path).resolve())
         os.set_blocking(fd, True)
         with os.fdopen(fd, "rb", closefd=False) as f:
             data = f.read(limit + 1)  # a file that grows while read stays bounded too
