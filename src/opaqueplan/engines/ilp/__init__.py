@@ -22,6 +22,10 @@ parity (unobservable on odd sub-steps, observable on even ones).
   (``hide: final``), or ``x_final(c) = x'_final(c)`` with the twin starting
   anywhere but the robot's start (``hide: initial``). In the pair model the
   diagonal (or off-diagonal) final pairs simply do not exist.
+* Stronger secrecy (``k``, ``spread``, ``sensitive``, an intruder who knows
+  the task): ``k - 1`` twins per secret robot on the restricted net, with
+  pairwise different hidden cells, twin 1 at least the spread away, the
+  others ordered by hidden cell (:mod:`.alternatives`).
 * Visit states: the real flows run on (cell, covering groups visited so
   far) nodes (pair flows on (pair, groups the robot visited)), so that a
   covering row counts each unit of flow once; counting entries let the LP
@@ -39,8 +43,9 @@ The package has one module per part; each imports only those after it:
 * ``__init__``: the engine (:class:`CompactILP`): warm start, guidance, solve, decode;
 * :mod:`.guidance`: the LP bound and reduced-cost fixing (:func:`~.guidance.guide`);
 * :mod:`.formulate`: :func:`formulate`, the assembly of the builders below;
-* :mod:`.twins`, :mod:`.flows`, :mod:`.task`: the builders (secret robots
-  with their twins, single flows, the task's rows);
+* :mod:`.twins`, :mod:`.alternatives`, :mod:`.flows`, :mod:`.task`: the
+  builders (secret robots with their twins, the k - 1 twins and rows of
+  stronger secrecy, single flows, the task's rows);
 * :mod:`.codec`: :func:`decode` and :func:`encode`, through the column map;
 * :mod:`.model`: the model under construction and the finished one;
 * :mod:`.network`: the time-expanded network and its sweeps.
