@@ -166,3 +166,14 @@ def test_outputs_never_replace_the_files_a_scenario_reads(cli, tmp_path):
         assert r.code == 2 and r.err.count("\n") == 1 and "is an input file; choose another output" in r.err, r.err
     assert {p: p.read_bytes() for p in before} == before
     assert cli("plot", scen, plan, "-o", tmp_path / "other.png").code == 0  # any other file is written
+
+
+def test_an_option_that_is_not_a_number_quotes_the_value(cli, tmp_path):
+    scen = tmp_path / "paper.yaml"
+    scen.write_text(PAPER_YAML)
+    r = cli("solve", scen, "--time-limit", "soon")
+    assert r.code == 2 and r.err.count("\n") == 1
+    assert r.err.startswith("error: Invalid value for '--time-limit'") and r.err.endswith(", got 'soon'\n")
+    r = cli("export", scen, "--waypoints", tmp_path / "w.csv", "--step-seconds", "1s")
+    assert r.code == 2 and r.err.startswith("error: Invalid value for '--step-seconds'")
+    assert r.err.endswith(", got '1s'\n") and not (tmp_path / "w.csv").exists()

@@ -68,6 +68,24 @@ def explain(exc: BaseException) -> tuple[str, int]:
     raise exc
 
 
+def _option_message(exc: BaseException) -> str:
+    """A bad option's one line, with the value the user gave when the parser's wording leaves it out.
+
+    Typer converts numbers with pydantic, whose message ("Input should be a valid
+    number, ...") does not quote the input; the error it raised from carries it.
+    """
+    text = exc.format_message().replace("Value error, ", "")  # type: ignore[attr-defined]
+    errors = getattr(exc.__cause__, "errors", None)
+    if callable(errors):
+        try:
+            value = errors()[0].get("input")
+        except (IndexError, TypeError, AttributeError):
+            value = None
+        if isinstance(value, str) and "got " not in text and shorten(value) not in text:
+            text = f"{text.rstrip('.')}, got {shorten(value)}"
+    return text
+
+
 class Boundary(TyperGroup):
     """The app's command group: one clock per run, and every failure one line and an exit status.
 
@@ -83,7 +101,7 @@ class Boundary(TyperGroup):
             exc.show()
             sys.exit(exc.exit_code)
         except click_errors.ClickException as exc:
-            print(f"error: {exc.format_message().replace('Value error, ', '')}", file=sys.stderr)
+            print(f"error: {_option_message(exc)}", file=sys.stderr)
             sys.exit(exc.exit_code)
         except typer.Abort:
             print("interrupted", file=sys.stderr)
