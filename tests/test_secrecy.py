@@ -213,3 +213,12 @@ def test_a_k_that_no_path_meets_is_named_not_the_papers_reason(engine):
         "secret robot r1 cannot be hidden as asked (k = 3) on any path at any horizon: no trajectory "
         "leaves the intruder an estimate of its final cell that meets it",
     )
+
+
+def test_the_summary_lists_several_sensitive_regions_in_words():
+    from opaqueplan.verify import SecrecyReport
+
+    report = SecrecyReport("r1", ("s1", "s2"), "s1", 1, 1.0, "cells", sensitive=("vault", "dock"))
+    assert report.line() == "r1: hidden among 2 cells, up to 1.0 cells away; no sign it entered vault or dock"
+    bare = SecrecyReport("r1", (), "s1", 0, None, "cells", sensitive=("vault", "dock"), failures=("none",))
+    assert bare.line().endswith("; no innocent explanation avoids vault and dock")

@@ -38,6 +38,15 @@ from .secrecy import blocked_cells, distance, scale, shorten_cells
 from .spec import evaluate
 
 
+def _listed(names: tuple[str, ...], word: str) -> str:
+    """``a``, ``a or b``, ``a, b or c`` (with ``word`` before the last name).
+
+    >>> _listed(("vault",), "or"), _listed(("vault", "dock", "lab"), "or")
+    ('vault', 'vault, dock or lab')
+    """
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} {word} {names[-1]}"
+
+
 @dataclass(frozen=True)
 class SecrecyReport:
     """What the intruder knows about one secret robot, against what the scenario asks.
@@ -73,8 +82,10 @@ class SecrecyReport:
         if self.max_distance is not None and self.others:
             text += f", up to {self.max_distance:.1f} {self.unit} away"
         if self.sensitive:
-            regions = ", ".join(self.sensitive)
-            text += f"; no sign it entered {regions}" if self.others else f"; no innocent explanation avoids {regions}"
+            if self.others:
+                text += f"; no sign it entered {_listed(self.sensitive, 'or')}"
+            else:
+                text += f"; no innocent explanation avoids {_listed(self.sensitive, 'and')}"
         return text
 
     def to_dict(self) -> dict[str, Any]:
