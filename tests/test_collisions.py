@@ -196,3 +196,22 @@ def test_paper_ilp_names_the_engines_that_plan_robot_specific_atoms(cli, write):
     r = cli("solve", path, "-e", "paper-ilp")
     assert r.code == 2 and r.err.count("\n") == 1
     assert r.err.endswith("robot-specific atoms such as final(R, r1) are not supported; use engine search or ilp\n")
+
+
+def test_a_plan_solved_with_other_collisions_verifies_and_exports_with_them(cli, write, tmp_path):
+    """Robots that must trade places on two cells can only swap: no plan under avoid, one under ignore."""
+    path = write(
+        LINE.replace("cols: 3", "cols: 2").replace("r2: s3", "r2: s2").replace("R: [s3], M: [s2]", "R: [s2]")
+        + "task: final(L, r2) & final(R, r1)\n"
+    )
+    plan, out = tmp_path / "p.json", tmp_path / "w.csv"
+    assert cli("solve", path, "--collisions", "ignore", "-q", "--json", plan).code == 0
+    r = cli("verify", path, plan)
+    assert r.code == 1 and "rejected: collision: r1 and r2 swap s1 <-> s2 in sub-step" in r.err
+    r = cli("verify", path, plan, "--collisions", "ignore")
+    assert r.code == 0 and "verified" in r.out
+    r = cli("export", path, "--plan", plan, "--waypoints", out)
+    assert r.code == 2 and "swap s1 <-> s2" in r.err and not out.exists()
+    assert cli("export", path, "--plan", plan, "--waypoints", out, "--collisions", "ignore").code == 0
+    assert out.read_text().startswith("robot,")
+    assert cli("verify", path, plan, "--collisions", "sometimes").code == 2

@@ -251,6 +251,7 @@ def verify(
     scenario: ScenarioArg,
     plan_file: Annotated[Path, typer.Argument(metavar="PLAN.json", help="Plan JSON (path or firings per robot).")],
     quiet: QuietOpt = False,
+    collisions: CollisionsOpt = None,
 ) -> None:
     """Replay a plan on the net, check the task and compute the intruder's estimates."""
     from .plan import Plan
@@ -258,6 +259,8 @@ def verify(
     from .verify import verify as run_verify
 
     problem = load(scenario)
+    if collisions is not None:  # as the plan was solved: `solve --collisions ignore` then `verify --collisions ignore`
+        problem = problem.with_collisions(collisions)
     plan = Plan.load(plan_file, problem)
     report = run_verify(problem, plan)
     note = None
@@ -327,6 +330,7 @@ def export(
     ] = None,
     step_seconds: Annotated[float, typer.Option("--step-seconds", help="Seconds per sub-step (one move).")] = 1.0,
     horizon: HorizonOpt = None,
+    collisions: CollisionsOpt = None,
     force: ForceOpt = False,
 ) -> None:
     """Write the labeled Petri net (PNML), an engine's MILP (MPS/LP) or a plan's waypoints for other tools."""
@@ -337,6 +341,8 @@ def export(
             "export: give --model model.mps|model.lp, --pnml net.pnml and/or --waypoints FILE.csv|FILE.yaml"
         )
     problem = load(scenario)
+    if collisions is not None:
+        problem = problem.with_collisions(collisions)
     for opt, path in (("--model", output), ("--pnml", pnml), ("--waypoints", waypoints)):
         check_output(path, opt, force, (scenario, *((plan_file,) if plan_file else ())))
     # every option is checked before anything is solved or written: a bad one leaves no file behind
@@ -386,7 +392,7 @@ def _export_waypoints(scenario: Path, problem, plan_file: Path | None, out: Path
     from .waypoints import write_waypoints
 
     if plan_file is not None:
-        problem, plan = _load_plan(scenario, plan_file)
+        problem, plan = _load_plan(scenario, plan_file, problem)  # the problem read, with --collisions
         if not plan.report.ok:
             raise ScenarioError(f"--plan: the plan fails verification: {plan.report.errors[0]}")
     else:
