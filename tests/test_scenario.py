@@ -167,3 +167,18 @@ def test_weights_are_read_and_checked(paper_yaml):
 def test_an_unknown_key_with_a_line_break_is_named_on_one_line():
     with pytest.raises(ScenarioError, match=r"^workspace\.'\\n': unknown key$"):
         opaqueplan.loads('workspace: {"\\n": null}\nrobots: {r1: s1}\ntask: "true"\nhorizon: 1\n')
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("security: {secret: [r1], intruder: null}", "security.intruder: expected a mapping, got None"),
+        ("security: {secret: [r1], intruder: [1]}", "security.intruder: expected a mapping, got [1]"),
+        ("observation: 3", "observation: expected a mapping, got 3"),
+        ("regions: [a]", "regions: expected a mapping, got ['a']"),
+    ],
+)
+def test_a_value_that_should_be_a_mapping_is_named_without_class_names(text, message):
+    with pytest.raises(ScenarioError) as info:
+        opaqueplan.loads("workspace: {grid: {rows: 2, cols: 2}}\nrobots: {r1: s1}\n" + text + "\n")
+    assert str(info.value) == message

@@ -161,6 +161,8 @@ def _format_validation(exc: ValidationError, data: object) -> str:
         return f"{key}: missing (required key)"
     if err["type"] == "extra_forbidden":
         return f"{key}: unknown key"
+    if err["type"] in ("model_type", "model_attributes_type", "dict_type"):  # never a class name in a message
+        return f"{key}: expected a mapping, got {shorten(node)}"
     msg = err["msg"].removeprefix("Value error, ")
     return f"{key}: {msg}, got {shorten(node)}"
 
