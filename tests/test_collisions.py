@@ -215,3 +215,13 @@ def test_a_plan_solved_with_other_collisions_verifies_and_exports_with_them(cli,
     assert cli("export", path, "--plan", plan, "--waypoints", out, "--collisions", "ignore").code == 0
     assert out.read_text().startswith("robot,")
     assert cli("verify", path, plan, "--collisions", "sometimes").code == 2
+
+
+@pytest.mark.parametrize("engine", ["search", "ilp"])
+def test_a_robot_goal_out_of_reach_is_explained_with_the_horizon_that_works(cli, write, engine):
+    # r1 needs two moves to reach R; at horizon 1 both engines say so, and from which horizon it can
+    path = write(LINE.replace("horizon: 2", "horizon: 1").replace("r2: s3", "r2: s2") + "task: final(R, r1)\n"
+                 "collisions: ignore\n")
+    r = cli("solve", path, "-e", engine)
+    assert r.code == 1 and r.err.count("\n") == 1
+    assert r.err.endswith("robot r1 cannot end where the task asks within horizon 1 (from horizon 2 it can)\n")

@@ -97,7 +97,9 @@ def add_named_flows(asm: Assembly) -> None:
         start[problem.starts[j]] = 1
         layers = flow_layers(asm, start > 0, own_final_cells(asm, j), (j,))
         if not layers[0][problem.starts[j]]:
-            asm.fail(f"robot {problem.robots[j]} cannot reach an admissible final cell within the horizon")
+            from ..search.explain import stuck_robot
+
+            asm.fail(stuck_robot(problem, j, problem.horizon, own_final_cells(asm, j)))
         add_flow(asm, Flow(("own", j), j, False, True), layers, start, 1.0, f"x_{problem.robots[j]}")
 
 

@@ -364,13 +364,15 @@ def _reasons(search: CBS, status: str) -> tuple[str, ...]:
     problem, h = search.problem, search.h
     empty = frozenset()
     stuck = [
-        r
-        for j, r in enumerate(problem.robots)
+        j
+        for j in range(len(problem.robots))
         if search.tables.final_ok[j] is not None
         and not (search.tables.table(j, empty)[0] < search.tables.model.inf).any()
     ]
     if stuck:
-        return tuple(f"{r} cannot end where the task asks within horizon {h}" for r in stuck)
+        from .explain import stuck_robot
+
+        return tuple(stuck_robot(problem, j, h, search.tables.final_ok[j], search.tables.model) for j in stuck)
     if search.expanded == 0 and not problem.robot_atoms:
         from .explain import explain
 

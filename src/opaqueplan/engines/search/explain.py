@@ -84,6 +84,28 @@ def _horizon_of(substep: int) -> int:
     return max(1, (int(substep) + 1) // 2)
 
 
+def stuck_robot(problem: Problem, j: int, h: int, final_ok: np.ndarray, model: Model | None = None) -> str:
+    """Why robot j cannot end where the task asks (``final_ok``: the cells it may end in), with the horizon that works.
+
+    >>> from opaqueplan.examples import paper_problem
+    >>> p = paper_problem(secret=(), horizon=1)
+    >>> ok = np.zeros(6, dtype=bool); ok[5] = True
+    >>> stuck_robot(p, 0, 1, ok)
+    'robot r1 cannot end where the task asks within horizon 1 (from horizon 2 it can)'
+    """
+    model = model if model is not None else compile_problem(problem)
+    name = problem.robots[j]
+    hit = arrival(model, problem.starts[j])[np.flatnonzero(final_ok)]
+    hit = hit[hit >= 0]
+    if not len(hit):
+        return f"robot {name} cannot end where the task asks at any horizon: no such cell is reachable from its start"
+    need = _horizon_of(hit.min())
+    # a secret robot may need longer still: its twins must keep up
+    tail = "" if need <= h else (f" (it needs at least horizon {need})" if j in problem.secret_index
+                                 else f" (from horizon {need} it can)")
+    return f"robot {name} cannot end where the task asks within horizon {h}{tail}"
+
+
 def _names(names: list[str]) -> str:
     return ", ".join(names)
 
