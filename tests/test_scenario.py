@@ -182,3 +182,10 @@ def test_a_value_that_should_be_a_mapping_is_named_without_class_names(text, mes
     with pytest.raises(ScenarioError) as info:
         opaqueplan.loads("workspace: {grid: {rows: 2, cols: 2}}\nrobots: {r1: s1}\n" + text + "\n")
     assert str(info.value) == message
+
+
+def test_one_secret_robot_may_be_named_without_a_list():
+    text = "workspace: {grid: {rows: 2, cols: 2}}\nrobots: {r1: s1, r2: s4}\nsecurity: {secret: %s}\n"
+    assert opaqueplan.loads(text % "r1").secret == opaqueplan.loads(text % "[r1]").secret == ("r1",)
+    with pytest.raises(ScenarioError, match=r"^security.secret: no robot named 'r9'"):
+        opaqueplan.loads(text % "r9")

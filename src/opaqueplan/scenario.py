@@ -100,6 +100,12 @@ class SecuritySpec(_Strict):
     sensitive: Any = None
     intruder: IntruderSpec = IntruderSpec()
 
+    @field_validator("secret", mode="before")
+    @classmethod
+    def _one_name(cls, v: object) -> object:
+        # one robot's name stands for the list of it, as one region's name does for sensitive
+        return [v] if isinstance(v, str) else v
+
 
 class ScenarioSpec(_Strict):
     name: str = "scenario"
