@@ -225,3 +225,11 @@ def test_a_robot_goal_out_of_reach_is_explained_with_the_horizon_that_works(cli,
     r = cli("solve", path, "-e", engine)
     assert r.code == 1 and r.err.count("\n") == 1
     assert r.err.endswith("robot r1 cannot end where the task asks within horizon 1 (from horizon 2 it can)\n")
+
+
+@pytest.mark.parametrize("prefix", ["''", "'a b'", "'1'", "'r-'"])
+def test_a_scen_prefix_must_make_names_a_task_can_use(cli, write, prefix):
+    path = write(f"workspace: {{map: {DATA / '3x2.map'}}}\n"
+                 f"robots: {{from_scen: {DATA / '3x2.scen'}, count: 2, prefix: {prefix}}}\ntask: goals\nhorizon: 4\n")
+    r = cli("solve", path)
+    assert r.code == 2 and r.err.count("\n") == 1 and "robots.prefix" in r.err, r.err

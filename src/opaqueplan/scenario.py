@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -85,6 +86,14 @@ class ScenRobots(_Strict):
     count: Annotated[StrictInt, Field(ge=1)]
     prefix: str = "r"
     goals: StrictBool = False
+
+    @field_validator("prefix")
+    @classmethod
+    def _word(cls, v: str) -> str:
+        # robot names are prefix + 1, 2, ...: words a task formula can name (final(goal_r1, r1))
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,31}", v):
+            raise ValueError("expected a letter or '_', then up to 31 letters, digits or '_'")
+        return v
 
 
 class IntruderSpec(_Strict):
