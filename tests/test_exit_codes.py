@@ -62,3 +62,30 @@ def test_a_limit_without_a_plan_exits_3(fake, cli, tmp_path):
     r = cli("example", "paper", "--engine", "paper-ilp", "--json", out)
     assert r.code == 3 and "without a plan" in r.err
     assert not out.exists()  # no half-written or empty plan file
+
+
+def _closed_stdout(*args: str, cwd) -> tuple[int, str]:
+    """Run ``opaqueplan *args`` with a stdout pipe whose reader is already gone (as after ``| head``)."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "opaqueplan", *args], stdout=w, stderr=subprocess.PIPE,
+                              text=True, cwd=cwd, timeout=120)
+    finally:
+        os.close(w)
+    return proc.returncode, proc.stderr
+
+
+def test_a_closed_output_cuts_the_summary_but_not_the_plan_file(tmp_path):
+    code, err = _closed_stdout("example", "paper", "--json", "plan.json", cwd=tmp_path)
+    assert code == 0 and "Traceback" not in err and "Broken pipe" not in err, err
+    assert '"status": "optimal"' in (tmp_path / "plan.json").read_text()
+
+
+def test_a_closed_output_of_a_listing_is_status_141_in_one_line(tmp_path):
+    code, err = _closed_stdout("example", "paper", "--show", cwd=tmp_path)
+    assert code == 141 and err.count("\n") == 1 and "closed by its reader" in err, err

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -120,7 +121,14 @@ def solve_options(command: Callable) -> Callable:
 def _console(stderr: bool = False):
     from rich.console import Console
 
-    return Console(stderr=stderr, highlight=False, soft_wrap=True)
+    class _Console(Console):
+        def on_broken_pipe(self) -> None:
+            # the reader stopped (`| head`): the rest of the output goes nowhere, the command still
+            # writes its files and ends with its own status
+            self.quiet = True
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+    return _Console(stderr=stderr, highlight=False, soft_wrap=True)
 
 
 def _parse_horizon(text: str | None) -> int | None | str:

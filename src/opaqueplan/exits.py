@@ -8,6 +8,8 @@
 4      an engine's plan fails the verifier (a bug; the plan is never shown)
 130    interrupted by Ctrl-C (SIGINT) or SIGTERM; the best verified plan so far,
        if any, was printed and written, marked ``interrupted``
+141    the reader of the output closed it before a plain line was written (a
+       summary that does not fit is cut quietly and the command ends as usual)
 =====  =========================================================================
 
 :class:`Boundary` is the command group of the ``opaqueplan`` app: it starts
@@ -19,6 +21,7 @@ into one line on stderr and the status above, never a traceback.
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
@@ -30,6 +33,8 @@ from .errors import OpaqueplanError
 from .files import shorten, tracking_inputs
 
 INTERRUPTED = 130
+#: the status of a command whose output pipe its reader closed (128 + SIGPIPE, as the shell reports it)
+CLOSED_OUTPUT = 141
 
 
 def _line(text: str) -> str:
@@ -62,6 +67,9 @@ def explain(exc: BaseException) -> tuple[str, int]:
         )
     if isinstance(exc, RecursionError):
         return "the input is nested too deeply to be processed", 3
+    if isinstance(exc, BrokenPipeError) and exc.filename is None:  # the reader of stdout stopped
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush is quiet
+        return "the output was closed by its reader before the command finished", CLOSED_OUTPUT
     if isinstance(exc, OSError):
         where = f" {shorten(str(exc.filename))}" if exc.filename else ""
         return f"cannot read or write{where}: {exc.strerror or exc}", 2
