@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import inspect
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -23,7 +22,7 @@ import typer
 from . import limits
 from .engines import ENGINES
 from .errors import OpaqueplanError, ScenarioError
-from .exits import INTERRUPTED, Boundary, fail, finish
+from .exits import INTERRUPTED, Boundary, discard_stdout, fail, finish
 from .files import write_text_atomic
 from .solvers import BACKENDS
 
@@ -118,17 +117,22 @@ def solve_options(command: Callable) -> Callable:
     return run
 
 
-def _console(stderr: bool = False):
-    from rich.console import Console
+@functools.cache
+def _console_class():
+    from rich.console import Console  # imported when first printed to: start-up stays light
 
     class _Console(Console):
         def on_broken_pipe(self) -> None:
             # the reader stopped (`| head`): the rest of the output goes nowhere, the command still
             # writes its files and ends with its own status
             self.quiet = True
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            discard_stdout()
 
-    return _Console(stderr=stderr, highlight=False, soft_wrap=True)
+    return _Console
+
+
+def _console(stderr: bool = False):
+    return _console_class()(stderr=stderr, highlight=False, soft_wrap=True)
 
 
 def _parse_horizon(text: str | None) -> int | None | str:

@@ -42,6 +42,11 @@ def _line(text: str) -> str:
     return first if len(first) <= 1000 else first[:980] + "..."
 
 
+def discard_stdout() -> None:
+    """Send whatever is still written to stdout nowhere (its reader has closed the pipe)."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def fail(message: str, code: int) -> typer.Exit:
     """Print ``error: message`` (one line) on stderr; the exception to raise for exit status ``code``."""
     print(f"error: {_line(message)}", file=sys.stderr)
@@ -68,7 +73,7 @@ def explain(exc: BaseException) -> tuple[str, int]:
     if isinstance(exc, RecursionError):
         return "the input is nested too deeply to be processed", 3
     if isinstance(exc, BrokenPipeError) and exc.filename is None:  # the reader of stdout stopped
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush is quiet
+        discard_stdout()  # so that the exit's flush is quiet
         return "the output was closed by its reader before the command finished", CLOSED_OUTPUT
     if isinstance(exc, OSError):
         where = f" {shorten(str(exc.filename))}" if exc.filename else ""
