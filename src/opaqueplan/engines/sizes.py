@@ -72,19 +72,12 @@ def search_states(problem: Problem) -> int:
     return int(estimate_states(problem) * share * share) + problem.net.n_places
 
 
-_last_count: list = [None, None, 0]  # (problem, cost cap, columns) of the last count: a check asks twice
-
-
 def ilp_columns(problem: Problem, cost_cap: float | None = None) -> int:
     """An upper estimate of the compact ILP's columns, from the reachability sweeps (see ``ilp.size``),
     under a cost cap if given (the ILP engine checks again once its warm start gives one)."""
     from .ilp.size import column_count
 
-    if _last_count[0] is problem and _last_count[1] == cost_cap:
-        return _last_count[2]
-    count = column_count(problem if problem.horizon else problem.replace(horizon=_horizon(problem)), cost_cap)
-    _last_count[:] = [problem, cost_cap, count]
-    return count
+    return column_count(problem if problem.horizon else problem.replace(horizon=_horizon(problem)), cost_cap)
 
 
 def paper_ilp_columns(problem: Problem) -> int:
@@ -93,21 +86,22 @@ def paper_ilp_columns(problem: Problem) -> int:
     return 4 * k * h * (net.n_places + net.n_transitions) + 2 * k
 
 
+def _count(problem: Problem, engine: str, cost_cap: float | None = None) -> tuple[int, int, str]:
+    """What ``engine``'s memory grows with for ``problem``: (count, bytes per item, how to say it)."""
+    if engine == "search":
+        n = search_states(problem)
+        return n, PER_STATE, f"about {n:,} states"
+    if engine == "paper-ilp":
+        n = paper_ilp_columns(problem)
+        return n, PER_PAPER_COLUMN, f"{n:,} columns"
+    n = ilp_columns(problem, cost_cap)
+    return n, PER_ILP_COLUMN, f"about {n:,} columns"
+
+
 def estimate(problem: Problem, engine: str, cost_cap: float | None = None) -> int:
     """Bytes ``engine`` would need for ``problem`` (an upper estimate; ``cost_cap``: see :func:`ilp_columns`)."""
-    if engine == "search":
-        return BASE + PER_STATE * search_states(problem)
-    if engine == "paper-ilp":
-        return BASE + PER_PAPER_COLUMN * paper_ilp_columns(problem)
-    return BASE + PER_ILP_COLUMN * ilp_columns(problem, cost_cap)
-
-
-def _size(engine: str, problem: Problem, cost_cap: float | None = None) -> str:
-    if engine == "search":
-        return f"about {search_states(problem):,} states"
-    if engine == "paper-ilp":
-        return f"{paper_ilp_columns(problem):,} columns"
-    return f"about {ilp_columns(problem, cost_cap):,} columns"
+    n, per, _ = _count(problem, engine, cost_cap)
+    return BASE + per * n
 
 
 def gb(n: float) -> str:
@@ -123,14 +117,15 @@ def fits(problem: Problem, engine: str, memory_limit: int | None = None) -> bool
 def check_size(problem: Problem, engine: str, memory_limit: int | None = None, cost_cap: float | None = None) -> None:
     """Raise :class:`LimitError` (exit 3) before a run whose estimate is over the memory limit."""
     limit = memory_limit or default_memory_limit()
-    need = estimate(problem, engine, cost_cap)
+    n, per, size = _count(problem, engine, cost_cap)
+    need = BASE + per * n
     if need <= limit:
         return
     h = _horizon(problem)
     others = [e for e in ("search", "ilp", "paper-ilp") if e != engine and fits(problem, e, limit)]
     instead = f", use engine {others[0]} (about {gb(estimate(problem, others[0]))})" if others else ""
     raise LimitError(
-        f"engine {engine}: {problem.net.n_places:,} cells, horizon {h}: {_size(engine, problem, cost_cap)}, about "
+        f"engine {engine}: {problem.net.n_places:,} cells, horizon {h}: {size}, about "
         f"{gb(need)} of memory, over the limit of {gb(limit)}; give a smaller horizon{instead}, "
         "or raise --memory-limit"
     )

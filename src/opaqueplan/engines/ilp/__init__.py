@@ -153,9 +153,11 @@ class CompactILP:
         report_phase(options, f"ilp: building the model for h = {problem.horizon}")
         try:
             model = formulate(problem, cost_cap=cap)
-            if cap is not None and _warm_start(problem, model, found)[0] is None:
+            start, proven = _warm_start(problem, model, found)
+            if cap is not None and start is None:
                 check_size(problem, self.name, options.memory_limit)
                 model = formulate(problem)  # the plan does not meet the model's rows: its cost bounds nothing
+                start, proven = _warm_start(problem, model, found)
         except (limits.TimeUp, limits.Interrupted):
             if found is None:
                 raise
@@ -169,7 +171,6 @@ class CompactILP:
                                n_vars=milp.n_cols, n_rows=milp.n_rows, n_nonzeros=milp.n_nonzeros,
                                notes=tuple(notes))
             return EngineResult("infeasible", problem.horizon, None, {}, None, stats, (model.infeasible_reason,))
-        start, proven = _warm_start(problem, model, found)
         if self.warm_start:
             notes.append(search_note if found is None or start is not None else
                          "no warm start (search plan does not fit the model)")
