@@ -19,7 +19,7 @@ from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
 from .secrecy import STRONG_ENGINES, is_plain, require_engine
-from .solvers.base import relative_gap
+from .solvers.gap import relative_gap
 from .verify import VerificationReport, verify
 
 

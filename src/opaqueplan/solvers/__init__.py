@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from importlib import import_module
+from typing import TYPE_CHECKING
 
 from ..errors import SolverError
-from .base import Backend, SolverOptions, SolverResult
+
+if TYPE_CHECKING:
+    from .base import Backend
 
 # name -> "module:class"; imported only when asked for, so optional extras stay optional.
 BACKENDS: dict[str, str] = {
@@ -32,6 +35,15 @@ def get_backend(name: str) -> Backend:
     if not backend.available():
         raise SolverChoiceError(f"solver: {name!r} is not installed (pip install 'opaqueplan[{name}]')")
     return backend
+
+
+def __getattr__(name: str):
+    # the backend types load the MILP module (and scipy) only when asked for, not at CLI start-up
+    if name in ("Backend", "SolverOptions", "SolverResult"):
+        from . import base
+
+        return getattr(base, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def installed_backends() -> list[str]:

@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..milp import MILP
+from .gap import relative_gap  # noqa: F401 - the backends take it from here
 
 # Project statuses a backend maps its own status to.
 OPTIMAL, FEASIBLE, INFEASIBLE, TIME_LIMIT, ERROR = "optimal", "feasible", "infeasible", "time_limit", "error"
@@ -123,12 +124,3 @@ def split_rows(milp: MILP) -> dict[str, tuple[sp.csr_matrix, np.ndarray]]:
     ge = np.flatnonzero((lo != hi) & np.isfinite(lo))
     A = milp.A.tocsr()
     return {"=": (A[eq], hi[eq]), "<": (A[le], hi[le]), ">": (A[ge], lo[ge])}
-
-
-def relative_gap(objective: float | None, bound: float | None) -> float | None:
-    """``|objective - bound| / |objective|`` (0 when both are 0), HiGHS's definition."""
-    if objective is None or bound is None or not np.isfinite(bound):
-        return None
-    if objective == bound:
-        return 0.0
-    return abs(objective - bound) / max(abs(objective), 1e-9)
