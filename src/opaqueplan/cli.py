@@ -23,7 +23,7 @@ from . import limits
 from .engines import ENGINES
 from .errors import OpaqueplanError, ScenarioError
 from .exits import INTERRUPTED, Boundary, discard_stdout, fail, finish
-from .files import write_text_atomic
+from .files import check_distinct, check_output, write_text_atomic
 from .solvers import BACKENDS
 
 # Plain help, as most command-line tools print it: flags without a type, choices listed.
@@ -150,13 +150,6 @@ def _parse_horizon(text: str | None) -> int | None | str:
     return h
 
 
-def check_output(path: Path | None, option: str, force: bool, inputs: tuple[Path, ...] = ()) -> None:
-    """Refuse an output path before any work: see :func:`opaqueplan.files.check_output`."""
-    from .files import check_output as check
-
-    check(path, option, force, inputs)
-
-
 def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
     from . import api
     from .engines import SolveOptions
@@ -170,7 +163,6 @@ def _solve_and_show(problem, args: SolveArgs, inputs: tuple[Path, ...]):
         problem = problem.replace(horizon=None)
     elif h is not None:
         problem = problem.replace(horizon=h)
-    from .files import check_distinct
 
     outputs = {"--json": json_out, "--plot": plot_out, "--view": view_out}
     check_distinct(outputs)
@@ -253,7 +245,7 @@ def solve(scenario: ScenarioArg, args: SolveArgs) -> None:
     """Find paths of least total cost that fulfil the task and hide the secret robots."""
     from .scenario import load
 
-    limits.set_time_limit(limits.check_time_limit(args.time_limit))  # the clock started before any reading
+    limits.set_time_limit(args.time_limit)  # the clock started before any reading
     problem = load(scenario)
     _solve_and_show(problem, args, (scenario,))
 
@@ -312,7 +304,7 @@ def example(
     from .examples import EXAMPLES, example_yaml
     from .scenario import loads
 
-    limits.set_time_limit(limits.check_time_limit(args.time_limit))
+    limits.set_time_limit(args.time_limit)
     if name not in EXAMPLES:
         raise ScenarioError(f"example: unknown example {name!r} (known: {', '.join(EXAMPLES)})")
     text = example_yaml(name)
@@ -526,7 +518,7 @@ def sweep(
         records = run_sweep(sweep_file, output, workers=workers, scheduler=scheduler, quiet=quiet)
     except KeyboardInterrupt:
         print(f"interrupted: the finished cases are in {output}; the same command resumes", file=sys.stderr)
-        raise typer.Exit(130) from None
+        raise typer.Exit(INTERRUPTED) from None
     if not quiet:
         from collections import Counter
 

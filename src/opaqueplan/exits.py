@@ -118,7 +118,7 @@ class Boundary(TyperGroup):
             sys.exit(exc.exit_code)
         except typer.Abort:
             print("interrupted", file=sys.stderr)
-            sys.exit(130)
+            sys.exit(INTERRUPTED)
         sys.exit(code if isinstance(code, int) else 0)
 
     def invoke(self, ctx):
@@ -138,8 +138,6 @@ def finish(code: int | str | None) -> None:
     The output is flushed first; nothing else is left to do.
     """
     if limits.abandoned():
-        import os
-
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code if isinstance(code, int) else 1)
