@@ -74,10 +74,12 @@ class _TupleIndex:
         old = self._size
         new_codes = np.empty(cap, dtype=np.int64)
         new_tw = np.empty((cap, self.width), dtype=np.int64)
+        new_real = np.empty(cap, dtype=np.int64)
         if old:
             new_codes[:old] = self._codes[:old]
             new_tw[:old] = self._tw[:old]
-        self._codes, self._tw = new_codes, new_tw
+            new_real[:old] = self._real[:old]
+        self._codes, self._tw, self._real = new_codes, new_tw, new_real
         self._slot = np.zeros(cap, dtype=np.int64)
         self._cap = cap
 
@@ -92,7 +94,8 @@ class _TupleIndex:
 
     @property
     def real(self) -> np.ndarray:
-        return self._codes[: self._size] // self.n**self.width
+        """The robot's cell of each tuple (kept, not divided out of the codes at every look)."""
+        return self._real[: self._size]
 
     @property
     def slot(self) -> np.ndarray:
@@ -131,6 +134,7 @@ class _TupleIndex:
             rest = new
             for i in range(self.width - 1, -1, -1):
                 rest, self._tw[self._size:self._size + len(new), i] = np.divmod(rest, self.n)
+            self._real[self._size:self._size + len(new)] = rest
             self._size += len(new)
             pos = at[~found]
             self.keys = np.insert(self.keys, pos, new)
