@@ -39,7 +39,7 @@ def stopped(problem) -> EngineResult:
 @pytest.fixture
 def fake(monkeypatch):
     def use(result_for):
-        monkeypatch.setattr(api, "get_engine", lambda name: FakeEngine(result_for))
+        monkeypatch.setattr(api, "engine_for", lambda problem, name: FakeEngine(result_for))
 
     return use
 

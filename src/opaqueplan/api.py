@@ -13,12 +13,12 @@ from __future__ import annotations
 import dataclasses
 
 from . import limits
-from .engines import SolveOptions, check_support, get_engine
+from .engines import SolveOptions, engine_for
 from .engines.base import report_phase
 from .errors import EngineError, InfeasibleError, LimitError, VerificationError
 from .plan import Plan
 from .problem import Problem
-from .secrecy import STRONG_ENGINES, is_plain, require_engine
+from .secrecy import STRONG_ENGINES, is_plain
 from .solvers.gap import relative_gap
 from .verify import VerificationReport, verify
 
@@ -71,9 +71,7 @@ def solve(
     if horizon is not None:
         problem = problem.replace(horizon=horizon)
     name = pick_engine(problem, engine, options.memory_limit)
-    require_engine(problem, name)
-    eng = get_engine(name)
-    check_support(problem, eng)
+    eng = engine_for(problem, name)
     from .engines.sizes import check_size
 
     if not getattr(eng, "checks_size", False):  # an engine that checks itself knows more (the ILP's cost cap)

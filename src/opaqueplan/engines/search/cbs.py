@@ -393,7 +393,6 @@ def cbs_auto_horizon(problem: Problem, options: SolveOptions, name: str = "searc
     h = 1, 2, ... and stops at ``c*``, or once the cost stayed the same for
     two more horizons (a heuristic, said in the plan's notes).
     """
-    from ...plan import Plan
     from .model import DEFAULT_MAX_HORIZON
 
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
@@ -415,7 +414,7 @@ def cbs_auto_horizon(problem: Problem, options: SolveOptions, name: str = "searc
                 return res if best is None else best
             last = res
             continue
-        cost = Plan.from_paths(problem.replace(horizon=h), h, res.paths, res.twins, status=res.status, engine=name).cost
+        cost = float(res.cost)  # type: ignore[arg-type]  # the sum of the plan's move weights
         if cost < best_cost - 1e-9:
             best, best_cost, same = res, cost, 0
         else:
