@@ -241,7 +241,7 @@ def _guided(problem: Problem):
         return None
     start = ilp_mod.encode(problem, model, list(best.paths), best.twins)
     assert start is not None and model.milp.c @ start == pytest.approx(best.cost)
-    return best.cost, (model, start), ilp_mod._lp_guided(problem, model, start, None)
+    return best.cost, (model, start), ilp_mod.guide(problem, model, start, None)
 
 
 def _check_guidance(problem: Problem) -> str:

@@ -80,8 +80,6 @@ from .model import HIGHS_PARAMS, HIGHS_PROVE_ONLY, MERGED, ILPModel
 from .task import MAX_TRACKED
 from .twins import PAIR_FACTOR, PAIR_MAX_ARCS, TWIN_MODELS
 
-_lp_guided = guide  # its former name
-
 
 def _search_plan(problem: Problem, options: SolveOptions) -> tuple[EngineResult | None, str]:
     """The ``search`` engine's plan, the MIP start (it is exact and usually quick), and a note."""

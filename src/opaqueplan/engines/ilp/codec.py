@@ -63,7 +63,7 @@ def decode(problem: Problem, model: ILPModel, x: np.ndarray) -> tuple[Paths, dic
     active = np.flatnonzero((counts > 0) & (cm.kind != AUX))
     source = np.where(cm.transition >= 0, pad(net.src, 0)[cm.transition], cm.cell)
     tsource = np.where(model.twin_transition >= 0, pad(net.src, 0)[model.twin_transition], model.twin_cell)
-    number = model.twin_number if model.twin_number is not None else cm.twin.astype(np.int64)
+    number = model.twin_number
     # (robot, twin number: 0 none, i twin i) -> per sub-step a list of
     # [source, destination, remaining count, twin source, twin destination]
     arcs: dict[tuple[int, int], list[list[list[int]]]] = {}

@@ -86,8 +86,7 @@ def pair_arc_bounds(
         if kind != "split" or model.pair_arcs.get(j, 0) > PAIR_SWEEP_MAX:  # too many to sweep: no share
             continue
         mine = (cm.robot == j) & (cm.kind != AUX)
-        if model.twin_number is not None:  # the robot and twin 1 only: twins 2 .. k-1 are no part of the pair
-            mine &= model.twin_number <= 1
+        mine &= model.twin_number <= 1  # the robot and twin 1 only: twins 2 .. k-1 are no part of the pair
         tables = []
         for twin in (False, True):
             sel = mine & (cm.twin == twin)

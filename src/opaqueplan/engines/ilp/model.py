@@ -158,7 +158,7 @@ class ILPModel:
     switch_on: sp.csr_matrix | None = None
     # per secret robot its number of twins; per column which twin it moves (0: none or a pair flow's robot)
     n_twins: dict[int, int] = field(default_factory=dict)
-    twin_number: np.ndarray | None = None
+    twin_number: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # set by formulate
     # per secret robot with more than one twin, the pairs that twins 2 .. k-1 use
     alt_pairs: dict[int, list[sp.csr_matrix]] = field(default_factory=dict)
     alt_arcs: dict[int, int] = field(default_factory=dict)
