@@ -81,7 +81,8 @@ def add_secret_robots(
             twin = Flow(("twin", j), j, True, False)
             add_flow(asm, twin, twin_layers, None if initial_mode else supply, 1.0, f"x_{name}_twin")
             synchronise(asm.b, real, twin, moves, h2, name)
-            separate_finals(asm.b, real, twin, h2, n, initial_mode, name)
+            if strong is None or strong.k <= 2 or initial_mode:  # else one row per cell takes every twin (alternatives)
+                separate_finals(asm.b, real, twin, h2, n, initial_mode, name)
         asm.n_twins[j] = 1
         if strong is not None:
             asm.strong.add(j)
