@@ -166,7 +166,7 @@ def solve_job(job: dict[str, Any]) -> dict[str, Any]:
         out["engine"] = api.pick_engine(problem, job["engine"])  # also for a case without a plan
         seed = job.get("seed")
         options = SolveOptions(solver=job["solver"], time_limit=job.get("time_limit"), seed=seed or 0)
-        plan = api.solve(problem, job["engine"], options=options)
+        plan = api.solve(problem, out["engine"], options=options)  # the engine just picked
         stats = plan.stats
         out.update(status=plan.status, cost=plan.cost, horizon=plan.horizon, engine=plan.engine)
         if stats is not None:

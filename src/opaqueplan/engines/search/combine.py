@@ -5,6 +5,20 @@ from __future__ import annotations
 import numpy as np
 
 
+def _fold(D: np.ndarray, T: np.ndarray, inf: float) -> tuple[np.ndarray, ...]:
+    """One robot more: the least cost of each atom set from ``D`` (the robots so far) and its table ``T``.
+
+    Returns the new costs, ``T`` with ``inf`` as infinity, its finite entries and the reached sets of ``D``.
+    """
+    T = np.where(np.asarray(T) < inf, T, np.inf)
+    ent = np.flatnonzero(np.isfinite(T))
+    reach = np.flatnonzero(np.isfinite(D))
+    best = np.full(len(D), np.inf)
+    for e in ent:
+        np.minimum.at(best, reach | e, D[reach] + T[e])
+    return best, T, ent, reach
+
+
 def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[float, list[int]]:
     """Cheapest choice of one table entry per robot whose union satisfies ``truth``.
 
@@ -18,15 +32,9 @@ def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[fl
     size = len(truth)
     D = np.full(size, np.inf)
     D[0] = 0.0
-    x = np.arange(size)
     choices = []
     for T in tables:
-        T = np.where(np.asarray(T) < inf, T, np.inf)
-        ent = np.flatnonzero(np.isfinite(T))
-        reach = np.flatnonzero(np.isfinite(D))
-        best = np.full(size, np.inf)
-        for e in ent:
-            np.minimum.at(best, reach | e, D[reach] + T[e])
+        best, T, ent, reach = _fold(D, T, inf)
         choice = np.full(size, -1, dtype=np.int64)
         for e in ent:
             y = reach | e
@@ -34,7 +42,6 @@ def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[fl
             choice[y[eq]] = reach[eq] * size + e
         choices.append(choice)
         D = best
-    del x
     good = np.flatnonzero(truth & np.isfinite(D))
     if not len(good):
         return np.inf, []
@@ -60,11 +67,6 @@ def completion_costs(tables: list[np.ndarray], truth: np.ndarray, inf: float) ->
     D = np.full(size, np.inf)
     D[0] = 0.0
     for T in tables:
-        T = np.where(np.asarray(T) < inf, T, np.inf)
-        reach = np.flatnonzero(np.isfinite(D))
-        best = np.full(size, np.inf)
-        for e in np.flatnonzero(np.isfinite(T)):
-            np.minimum.at(best, reach | e, D[reach] + T[e])
-        D = best
+        D = _fold(D, T, inf)[0]
     y = np.arange(size)
     return np.array([D[truth[y | e]].min(initial=np.inf) for e in range(size)])
