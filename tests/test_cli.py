@@ -6,7 +6,10 @@ import json
 import subprocess
 import sys
 
-from opaqueplan.examples import PAPER_YAML
+import pytest
+
+from opaqueplan.errors import ScenarioError
+from opaqueplan.examples import PAPER_YAML, paper_problem
 
 PAPER_PLAN = {
     "horizon": 4,
@@ -42,6 +45,17 @@ def test_no_plan_exits_1(cli):
 def test_bad_horizon_option(cli):
     r = cli("example", "paper", "--horizon", "-2")
     assert r.code == 2 and "--horizon: must be a positive integer or 'auto', got '-2'" in r.err
+    # a horizon past the largest is refused before any model is built, as in a scenario file
+    r = cli("example", "paper", "--engine", "ilp", "--horizon", "100000")
+    assert r.code == 2
+    assert r.err.strip() == (
+        "error: --horizon: 100000 is over the largest horizon, 10000 (2h + 1 markings per robot are kept)"
+    )
+
+
+def test_a_problem_copy_keeps_to_the_largest_horizon():
+    with pytest.raises(ScenarioError, match="horizon: 10001 is over the largest horizon"):
+        paper_problem().replace(horizon=10_001)
 
 
 def test_solve_writes_json_and_never_overwrites(cli, write, tmp_path):

@@ -147,6 +147,9 @@ def _parse_horizon(text: str | None) -> int | None | str:
         raise ScenarioError(f"--horizon: must be a positive integer or 'auto', got {text!r}") from None
     if h < 1:
         raise ScenarioError(f"--horizon: must be a positive integer or 'auto', got {text!r}")
+    from .problem import check_horizon
+
+    check_horizon("--horizon", h)
     return h
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .files import read_text, shorten
-from .problem import MAX_HORIZON, Problem
+from .problem import Problem, check_horizon
 from .secrecy import shorten_cells
 from .style import compress as _compress
 
@@ -259,8 +259,7 @@ class Plan:
         horizon = data.get("horizon", problem.horizon)
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise ScenarioError(f"{source}: horizon: must be a positive integer, got {shorten(horizon)}")
-        if horizon > MAX_HORIZON:  # 2h + 1 markings per robot would be built
-            raise ScenarioError(f"{source}: horizon: {shorten(horizon)} is over the largest horizon, {MAX_HORIZON}")
+        check_horizon(f"{source}: horizon", horizon)  # before 2h + 1 markings per robot are built
         net = problem.net
         robots = []
         for name, rd in data["robots"].items():

@@ -40,6 +40,20 @@ AVOID = frozenset({"vertex", "swap"})
 DEFAULT_COLLISIONS = "avoid"
 
 
+def check_horizon(what: str, h: int | None) -> None:
+    """Refuse a horizon over :data:`MAX_HORIZON` (``what`` names where it came from).
+
+    >>> check_horizon("--horizon", 20_000)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    opaqueplan.errors.ScenarioError: --horizon: 20000 is over the largest horizon, 10000 (...)
+    """
+    if h is not None and h > MAX_HORIZON:
+        raise ScenarioError(
+            f"{what}: {shorten(h)} is over the largest horizon, {MAX_HORIZON} (2h + 1 markings per robot are kept)"
+        )
+
+
 def read_collisions(value: object, key: str = "collisions") -> frozenset[str]:
     """The conflicts to avoid: ``avoid``, ``ignore``, a mapping ``{vertex: true, ...}`` or a set of kinds.
 
@@ -100,6 +114,11 @@ class Problem:
     collisions: frozenset[str] = frozenset()
     secrecy: Mapping[str, Secrecy] = field(default_factory=lambda: MappingProxyType({}))
     knows_task: bool = False
+
+    def __post_init__(self) -> None:
+        # create() checks every field; replace() (``--horizon``, the horizon scan) changes these after it
+        check_horizon("horizon", self.horizon)
+        check_horizon("max_horizon", self.max_horizon)
 
     @classmethod
     def create(
@@ -166,11 +185,7 @@ class Problem:
         for what, h in (("horizon", horizon), ("max_horizon", max_horizon)):
             if h is not None and (isinstance(h, bool) or not isinstance(h, int) or h < 1):
                 raise ScenarioError(f"{what}: must be a positive integer or 'auto', got {shorten(h)}")
-            if h is not None and h > MAX_HORIZON:
-                raise ScenarioError(
-                    f"{what}: {shorten(h)} is over the largest horizon, {MAX_HORIZON} "
-                    "(2h + 1 markings per robot are kept)"
-                )
+            check_horizon(what, h)
         net = LabeledPetriNet.build(workspace, observation)
         w = np.ones(net.n_transitions)
         for key, value in (weights or {}).items():
