@@ -547,3 +547,37 @@ def test_engines_match_the_oracle_on_robots_that_share_cells(engine):
         if "vertex" not in problem.collisions:  # robots sharing a cell make a plan cheaper, or possible
             shared += oracle(problem.replace(collisions=problem.collisions | {"vertex"})) != expected
     assert checked >= 40 and shared >= 10
+
+
+def capped_optimum(problem: Problem, cap: float) -> tuple[float | None, int, int]:
+    """The ILP model under a cost cap at ``cap``, solved cold: (its optimum, its columns, the uncapped ones)."""
+    from opaqueplan.engines.ilp import formulate
+    from opaqueplan.solvers import SolverOptions, get_backend
+
+    model = formulate(problem, cost_cap=cap)
+    full = formulate(problem).milp.n_cols
+    if model.infeasible_reason is not None:
+        return None, model.milp.n_cols, full
+    res = get_backend("highs").solve(model.milp, SolverOptions())
+    return (res.objective if res.status == "optimal" else None), model.milp.n_cols, full
+
+
+def test_a_cost_cap_at_the_optimum_keeps_an_optimal_plan():
+    """The ILP drops the nodes no plan as cheap as a known one can use (engines/ilp/caps.py): capped at the
+    oracle's optimum and solved without a start, its model still reaches that optimum.
+
+    The engine itself caps at its warm start's cost, which is optimal on these instances, so this is
+    where an over-eager cap shows. Team tasks with secrets, stronger secrecy, dense robots under collisions.
+    """
+    strong = [p for p in map(random_secure_problem, SECURE_SEEDS) if not is_plain(p)]
+    problems = [*map(random_problem, range(0, 300, 2)), *strong[::4], *map(random_mapf_problem, MAPF_SEEDS[::2])]
+    checked = pruned = 0
+    for p in problems:
+        best = oracle(p)
+        if best is None:
+            continue
+        got, cols, full = capped_optimum(p, best)
+        assert got == pytest.approx(best), f"{p.name}: capped at {best}, the ILP finds {got} ({p.task})"
+        checked += 1
+        pruned += cols < full
+    assert checked >= 140 and pruned >= 100, (checked, pruned)

@@ -18,9 +18,9 @@ import scipy.sparse as sp
 from ... import limits
 from ...milp import FIRE, WAIT, MILPBuilder, numbered
 from ...problem import Problem
-from ...spec import conjuncts, positive_disjunction
+from .caps import capped_layers, own_final_cells
 from .model import MERGED, Assembly, Flow
-from .network import Moves, cost_sweep, layer_arcs, pad, sweep
+from .network import Moves, layer_arcs, pad, sweep
 
 
 def add_merged_flow(asm: Assembly) -> None:
@@ -37,56 +37,14 @@ def add_merged_flow(asm: Assembly) -> None:
     add_flow(asm, Flow(("merged",), MERGED, False, True), layers, start, float(len(asm.merged)), "x")
 
 
-def own_final_cells(asm: Assembly, j: int) -> np.ndarray:
-    """The cells robot j may end in: admissible, and in every top-level ``final(R, rj) | ...`` clause about it only.
-
-    A robot's flow then keeps only the nodes from which it can still reach
-    its own goal (MAPF goals: a band around its shortest paths), not any
-    admissible cell.
-    """
-    problem = asm.problem
-    name = problem.robots[j]
-    ok = asm.final_ok.copy()
-    for clause in conjuncts(problem.task):
-        disj = positive_disjunction(clause)
-        if disj and all(a.kind == "final" and a.robot == name for a in disj):
-            mine = np.zeros(asm.n, dtype=bool)
-            mine[list(set().union(*(problem.regions[a.region] for a in disj)))] = True
-            ok &= mine
-    return ok
-
-
 def flow_layers(asm: Assembly, start: np.ndarray, final_ok: np.ndarray, robots: tuple[int, ...]) -> list[np.ndarray]:
     """The node masks of a flow of ``robots`` from ``start``: reachable, able to end in ``final_ok``, and,
-    under a cost cap (``asm.cost_cap``, the cost of a known plan), on a trajectory cheap enough.
-
-    A plan of cost at most U gives each robot at most U minus the other
-    robots' least costs (each alone, ignoring the task and the others), so a
-    node whose cheapest trajectory is dearer lies on no such plan: dropping
-    it keeps every plan of cost <= U, and the optimum with it.
+    under a cost cap (``asm.cost_cap``, the cost of a known plan), on a trajectory cheap enough
+    (:func:`~.caps.capped_layers`: every plan of cost <= U keeps its nodes, so the optimum stays).
     """
     if asm.cost_cap is None:
         return sweep(asm.moves, start, asm.allowed, final_ok, asm.h2)
-    least = least_costs(asm)
-    budget = asm.cost_cap - (least.sum() - max(least[j] for j in robots)) + 1e-9
-    fwd, bwd = cost_sweep(asm.moves, asm.weights, np.where(start, 0.0, np.inf), asm.allowed, final_ok, asm.h2)
-    return [f + b <= budget for f, b in zip(fwd, bwd)]
-
-
-def least_costs(asm: Assembly) -> np.ndarray:
-    """Per robot, the least cost of a trajectory alone from its start to a cell it may end in (cached)."""
-    if asm.least is None:
-        problem = asm.problem
-        out = np.zeros(problem.n_robots)
-        for j in range(problem.n_robots):
-            start = np.full(asm.n, np.inf)
-            start[problem.starts[j]] = 0.0
-            final_ok = asm.final_ok if j in asm.merged else own_final_cells(asm, j)
-            fwd, _ = cost_sweep(asm.moves, asm.weights, start, asm.allowed, final_ok, asm.h2, backward=False)
-            last = fwd[-1][final_ok]
-            out[j] = last.min() if len(last) and np.isfinite(last.min()) else 0.0  # unreachable: found elsewhere
-        asm.least = out
-    return asm.least
+    return capped_layers(asm, robots, final_ok)
 
 
 def add_named_flows(asm: Assembly) -> None:

@@ -29,8 +29,9 @@ from ...errors import EngineError
 from ...milp import MILP
 from ...problem import Problem
 from .capacity import add_capacity_rows, switch_map
+from .caps import least_costs
 from .codec import index_arcs, twin_columns
-from .flows import add_merged_flow, add_named_flows, least_costs
+from .flows import add_merged_flow, add_named_flows
 from .model import Assembly, ILPModel
 from .network import Moves
 from .task import MAX_TRACKED, add_task_rows, final_cells, split_clauses, visit_groups

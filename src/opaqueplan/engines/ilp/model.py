@@ -107,7 +107,8 @@ class Assembly:
     reason: str | None = None  # why there is provably no plan (the first found)
     # the cost of a known plan: flows keep only nodes on trajectories that can be part of a plan this cheap
     cost_cap: float | None = None
-    least: np.ndarray | None = None  # per robot, its least cost alone (flows.least_costs)
+    least: np.ndarray | None = None  # per robot, its least cost alone (caps.least_costs)
+    to_go: list[np.ndarray] | None = None  # per robot, the task-aware bound per cell (caps.task_to_go; [] if none)
 
     @property
     def weights(self) -> np.ndarray:
@@ -152,7 +153,7 @@ class ILPModel:
     options: dict = field(default_factory=dict)
     named: tuple[int, ...] = ()  # non-secret robots with a flow of their own (named by robot-specific atoms)
     # collision switches: a binary column per row of switch_on, 1 exactly when an arc of that row carries flow
-    # under a cost cap, the sum of the robots' least costs each alone (flows.least_costs): a lower bound
+    # under a cost cap, the sum of the robots' least costs each alone (caps.least_costs): a lower bound
     lower_bound: float | None = None
     switch_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     switch_on: sp.csr_matrix | None = None

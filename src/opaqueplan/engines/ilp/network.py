@@ -144,13 +144,15 @@ def _pair_image(P: sp.csr_matrix, mats: list[sp.csr_matrix]) -> sp.csr_matrix:
 def pair_sweep(
     moves: Moves, P0: sp.csr_matrix, allowed: np.ndarray, final_ok: np.ndarray, same_final: bool, h2: int,
     twin_ok: np.ndarray | None = None, final_pairs: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    robot_layers: list[np.ndarray] | None = None,
 ) -> tuple[list[sp.csr_matrix], list[float]]:
     """Useful (robot cell, twin cell) pairs per layer, and the number of pair arcs per layer.
 
     Odd sub-steps move robot and twin independently (nothing is observed);
     even ones move both with the same label, or neither. ``twin_ok`` keeps
     the twin in those cells from layer 1 on (an alternative's restricted
-    net); ``final_pairs(robot cells, twin cells)`` keeps some final pairs only.
+    net); ``final_pairs(robot cells, twin cells)`` keeps some final pairs only;
+    ``robot_layers`` (a mask per layer, from a cost cap) keeps the robot in those cells.
     """
     row_ok = sp.diags(allowed.astype(float))
     col_ok = None if twin_ok is None else sp.diags(twin_ok.astype(float))
@@ -163,7 +165,8 @@ def pair_sweep(
             nxt = U.T @ P @ U
         else:
             nxt = P + _pair_image(P, moves.by_label)
-        nxt = row_ok @ nxt
+        rows = row_ok if robot_layers is None else sp.diags((allowed & robot_layers[s]).astype(float))
+        nxt = rows @ nxt
         fwd.append(as_bool(nxt if col_ok is None else nxt @ col_ok))
     keep: list[sp.csr_matrix] = [sp.csr_matrix((moves.n, moves.n))] * (h2 + 1)
     last = as_bool(sp.diags(final_ok.astype(float)) @ fwd[h2])

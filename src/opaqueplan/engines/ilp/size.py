@@ -6,9 +6,9 @@ each arc's source, as :func:`~.flows.add_state_flow` builds them). A secret
 robot is counted as its real flow plus one twin flow per twin, each swept
 on its own (the pair sweep the model uses keeps fewer), or the pair model
 (twin 1's pair flow and a shadow pair flow per further twin) where
-``auto`` could take it. Under a cost cap (a known plan's cost) the
-merged and named flows are counted on the capped layers, as
-:func:`~.flows.flow_layers` builds them.
+``auto`` could take it. Under a cost cap (a known plan's cost) every
+robot is counted on its capped layers (:mod:`.caps`), a twin on the
+cells it can reach showing the labels its robot can show.
 
 Examples
 --------
@@ -25,7 +25,8 @@ import numpy as np
 
 from ... import limits
 from ...problem import Problem
-from .flows import flow_layers, own_final_cells
+from .caps import capped_layers, own_final_cells
+from .flows import flow_layers
 from .formulate import _assembly
 from .model import Assembly
 from .network import layer_arcs, sweep
@@ -50,14 +51,14 @@ def column_count(problem: Problem, cost_cap: float | None = None) -> int:
     for j in asm.named:
         total += _arcs(asm, flow_layers(asm, _one(n, problem.starts[j]), own_final_cells(asm, j), (j,)), True)
     for j in problem.secret_index:
-        real = _arcs(asm, _robot_layers(asm, j), True)
+        robot = _robot_layers(asm, j)
+        real = _arcs(asm, robot, True)
         if problem.hide == "initial":
             twin_start = np.ones(n, dtype=bool)
             twin_start[problem.starts[j]] = False
         else:
             twin_start = _one(n, problem.starts[j])
-        ok = np.ones(n, dtype=bool)
-        twin = _arcs(asm, sweep(asm.moves, twin_start, ok, ok, asm.h2), False)
+        twin = _arcs(asm, _twin_layers(asm, robot, twin_start), False)
         n_twins = max(1, problem.secrecy_of(problem.robots[j]).k - 1)
         split = real + n_twins * twin
         # the pair model: twin 1's pair flow, and a shadow pair flow for each further twin (twins.py)
@@ -74,7 +75,28 @@ def _one(n: int, cell: int) -> np.ndarray:
 
 
 def _robot_layers(asm: Assembly, j: int) -> list[np.ndarray]:
+    """A secret robot's nodes: reachable and able to end, and under a cost cap the capped ones (twins.py)."""
+    if asm.cost_cap is not None:
+        return capped_layers(asm, (j,), own_final_cells(asm, j))
     return sweep(asm.moves, _one(asm.n, asm.problem.starts[j]), asm.allowed, own_final_cells(asm, j), asm.h2)
+
+
+def _twin_layers(asm: Assembly, robot: list[np.ndarray], start: np.ndarray) -> list[np.ndarray]:
+    """Where a twin of a robot on ``robot``'s nodes can be: forward from ``start``, an observable move
+    only with a label the robot can show in that sub-step (a superset of the pairs' twin cells)."""
+    moves = asm.moves
+    layers = [start.copy()]
+    for s in range(1, asm.h2 + 1):
+        limits.check()
+        ts = moves.parity(s)
+        if s % 2 == 0:
+            shown = np.unique(moves.label[ts[robot[s - 1][moves.src[ts]] & robot[s][moves.dst[ts]]]])
+            ts = ts[np.isin(moves.label[ts], shown)]
+        prev = layers[-1]
+        nxt = prev.copy()
+        nxt[moves.dst[ts[prev[moves.src[ts]]]]] = True
+        layers.append(nxt)
+    return layers
 
 
 def _arcs(asm: Assembly, layers: list[np.ndarray], real: bool) -> int:

@@ -24,6 +24,7 @@ from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
 from ...secrecy import plain_secret
 from .alternatives import Restriction, add_other_twins, restriction
+from .caps import capped_layers, own_final_cells
 from .flows import add_conservation, add_flow, synchronise
 from .model import Assembly, Flow
 from .network import Moves, layer_arcs, pad, pair_layer_arcs, pair_sweep, ranges
@@ -118,7 +119,10 @@ def _pairs(asm: Assembly, j: int, strong: Restriction | None, far: bool) -> tupl
         P0 = sp.csr_matrix(([1.0], ([s0], [s0])), shape=(n, n))
     twin_ok = strong.ok if strong is not None else None
     final_pairs = strong.far_from if strong is not None and far and not initial_mode and strong.spread else None
-    pairs, pair_arcs = pair_sweep(asm.moves, P0, asm.allowed, asm.final_ok, initial_mode, h2, twin_ok, final_pairs)
+    # under a cost cap the robot keeps to the nodes a plan that cheap can use (caps.py)
+    capped = None if asm.cost_cap is None else capped_layers(asm, (j,), own_final_cells(asm, j))
+    pairs, pair_arcs = pair_sweep(asm.moves, P0, asm.allowed, asm.final_ok, initial_mode, h2, twin_ok, final_pairs,
+                                  capped)
     return pairs, int(sum(pair_arcs))
 
 

@@ -56,6 +56,25 @@ def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[fl
     return cost, entries
 
 
+def union_costs(tables: list[np.ndarray], size: int, inf: float) -> np.ndarray:
+    """``D[y]``: the least total of ``tables`` (one entry each, of ``size`` entries) whose union is exactly y.
+
+    >>> union_costs([np.array([0.0, 3.0, np.inf, 5.0]), np.array([0.0, np.inf, 1.0, np.inf])], 4, np.inf).tolist()
+    [0.0, 3.0, 1.0, 4.0]
+    """
+    D = np.full(size, np.inf)
+    D[0] = 0.0
+    for T in tables:
+        D = _fold(D, T, inf)[0]
+    return D
+
+
+def completion(D: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """``R[e]``: the least ``D[y]`` over the atom sets y that make the task true together with e."""
+    y = np.arange(len(truth))
+    return np.array([D[truth[y | e]].min(initial=np.inf) for e in range(len(truth))])
+
+
 def completion_costs(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> np.ndarray:
     """``R[e]``: the least total of ``tables`` (one entry each) that makes the task true together with entry e.
 
@@ -63,10 +82,4 @@ def completion_costs(tables: list[np.ndarray], truth: np.ndarray, inf: float) ->
     >>> completion_costs(t, np.array([False, False, False, True]), np.inf).tolist()
     [5.0, 5.0, 3.0, 0.0]
     """
-    size = len(truth)
-    D = np.full(size, np.inf)
-    D[0] = 0.0
-    for T in tables:
-        D = _fold(D, T, inf)[0]
-    y = np.arange(size)
-    return np.array([D[truth[y | e]].min(initial=np.inf) for e in range(size)])
+    return completion(union_costs(tables, len(truth), inf), truth)

@@ -1,0 +1,185 @@
+"""Cost caps: the nodes of a robot's flow that a plan of cost at most U can use.
+
+Given the cost U of a known plan (the warm start), a node (s, c) of robot
+j's flow lies on a plan of cost at most U only if its least cost from the
+start, plus a lower bound of what the plan must still pay once j is in c,
+is at most U. Two lower bounds, the larger counts:
+
+1. the robot's least further cost to a cell it may end in within the
+   horizon, plus the other robots' least costs, each alone (ignoring the
+   task): :func:`least_costs`;
+2. the task-aware bound of the search engine (:mod:`..search.bounds`): the
+   robot's least further cost to an end (final cell, visit atoms) plus the
+   least cost at which the other robots complete the task together with
+   that end, from their tables without secrecy and collisions. The visit
+   atoms the robot holds in c are not tracked here, so the least over all
+   of them is taken: :func:`task_to_go`.
+
+Dropping such a node keeps every plan of cost at most U, so the optimum
+stays. The second bound is what makes the cap bite when robots share the
+task: on random-32-32-10 with 20 robots it keeps about one node in eight of
+each robot's flow (the first bound alone keeps nearly all).
+
+Examples
+--------
+>>> import numpy as np
+>>> from opaqueplan.examples import paper_problem
+>>> from opaqueplan.engines.ilp.formulate import _assembly
+>>> from opaqueplan.engines.ilp.task import split_clauses, visit_groups
+>>> p = paper_problem(secret=())
+>>> covers, no_final, _, _ = split_clauses(p)
+>>> asm = _assembly(p, no_final, visit_groups(p, covers, 3))
+>>> asm.cost_cap = 6.0  # the optimum at h = 4
+>>> capped = capped_layers(asm, (0,), asm.final_ok)
+>>> free = capped_layers(asm, (0,), asm.final_ok, task_aware=False)
+>>> sum(int(m.sum()) for m in capped) <= sum(int(m.sum()) for m in free)
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...secrecy import plain_secret
+from ...spec import conjuncts, positive_disjunction
+from .model import Assembly
+from .network import cost_sweep
+
+#: The combination step behind the task-aware bound runs up to this many table entries (2**atoms).
+MAX_ENTRIES = 1 << 10
+#: ... and up to this many robots times entries (its folds cost about that many numpy calls).
+MAX_WORK = 1 << 16
+#: Secret robots' tables come from their programs with twins while these have at most this many states.
+SECRET_TABLE_STATES = 20_000_000
+
+
+def capped_layers(
+    asm: Assembly, robots: tuple[int, ...], final_ok: np.ndarray, task_aware: bool = True
+) -> list[np.ndarray]:
+    """Node masks per layer of a flow of ``robots`` (each from its own start) under ``asm.cost_cap``.
+
+    A node is kept when some robot of the flow can pass it within the cap
+    (see the module's text); ``task_aware=False`` uses the first bound only.
+    """
+    cap = float(asm.cost_cap) + 1e-9 * max(1.0, abs(float(asm.cost_cap)))  # type: ignore[arg-type]
+    problem, n = asm.problem, asm.n
+    least = least_costs(asm)
+    to_go = task_to_go(asm) if task_aware else None
+    # the robot's further cost does not depend on its start: one backward sweep for the flow
+    _, bwd = cost_sweep(asm.moves, asm.weights, np.zeros(n), asm.allowed, final_ok, asm.h2)
+    keep = [np.zeros(n, dtype=bool) for _ in range(asm.h2 + 1)]
+    seen: set[int] = set()
+    for j in robots:
+        s0 = problem.starts[j]
+        if s0 in seen:  # robots of one flow on one start are alike: same sweep, same bounds
+            continue
+        seen.add(s0)
+        start = np.full(n, np.inf)
+        start[s0] = 0.0
+        fwd, _ = cost_sweep(asm.moves, asm.weights, start, asm.allowed, final_ok, asm.h2, backward=False)
+        rest = least.sum() - least[j]
+        for s in range(asm.h2 + 1):
+            still = bwd[s] + rest
+            if to_go is not None:
+                still = np.maximum(still, to_go[j])
+            keep[s] |= fwd[s] + still <= cap
+    return keep
+
+
+def own_final_cells(asm: Assembly, j: int) -> np.ndarray:
+    """The cells robot j may end in: admissible, and in every top-level ``final(R, rj) | ...`` clause about it only.
+
+    A robot's flow then keeps only the nodes from which it can still reach
+    its own goal (MAPF goals: a band around its shortest paths), not any
+    admissible cell.
+    """
+    problem = asm.problem
+    name = problem.robots[j]
+    ok = asm.final_ok.copy()
+    for clause in conjuncts(problem.task):
+        disj = positive_disjunction(clause)
+        if disj and all(a.kind == "final" and a.robot == name for a in disj):
+            mine = np.zeros(asm.n, dtype=bool)
+            mine[list(set().union(*(problem.regions[a.region] for a in disj)))] = True
+            ok &= mine
+    return ok
+
+
+def least_costs(asm: Assembly) -> np.ndarray:
+    """Per robot, the least cost of a trajectory alone from its start to a cell it may end in (cached)."""
+    if asm.least is None:
+        problem = asm.problem
+        out = np.zeros(problem.n_robots)
+        for j in range(problem.n_robots):
+            start = np.full(asm.n, np.inf)
+            start[problem.starts[j]] = 0.0
+            final_ok = asm.final_ok if j in asm.merged else own_final_cells(asm, j)
+            fwd, _ = cost_sweep(asm.moves, asm.weights, start, asm.allowed, final_ok, asm.h2, backward=False)
+            last = fwd[-1][final_ok]
+            out[j] = last.min() if len(last) and np.isfinite(last.min()) else 0.0  # unreachable: found elsewhere
+        asm.least = out
+    return asm.least
+
+
+def task_to_go(asm: Assembly) -> list[np.ndarray] | None:
+    """Per robot, per cell: a lower bound of what a plan still pays once the robot is there (cached).
+
+    None (no task-aware bound) for tasks with robot-specific atoms, whose
+    atoms only some robots can make true, or with more than
+    :data:`MAX_ENTRIES` table entries.
+    """
+    if asm.to_go is None:
+        asm.to_go = _task_to_go(asm.problem) or []
+    return asm.to_go or None
+
+
+def _task_to_go(problem) -> list[np.ndarray] | None:
+    from ...errors import EngineError
+    from ..search.bounds import cost_to_go
+    from ..search.combine import completion, union_costs
+    from ..search.model import compile_problem
+
+    if problem.robot_atoms:
+        return None
+    try:
+        size = len(compile_problem(problem).truth)
+    except EngineError:  # too many atoms for the combination step
+        return None
+    if size > MAX_ENTRIES or problem.n_robots * size > MAX_WORK:
+        return None
+    tables, model = _tables(problem)
+    inf, k = model.inf, problem.n_robots
+    # the others of robot j are the robots before it and after it: prefix and suffix unions, then one join
+    before = [union_costs([], size, inf)]
+    for t in tables[:-1]:
+        before.append(union_costs([before[-1], t], size, inf))
+    after = [union_costs([], size, inf)]
+    for t in tables[:0:-1]:
+        after.append(union_costs([after[-1], t], size, inf))
+    after.reverse()
+    out = []
+    for j in range(k):
+        others = completion(union_costs([before[j], after[j]], size, inf), model.truth)
+        out.append(cost_to_go(model, others).reshape(model.n, model.M).min(axis=1))
+    return out
+
+
+def _tables(problem):
+    """Each robot's least cost per end (atom set), ignoring collisions: lower bounds of its cost in any plan,
+    and the search engine's model they index.
+
+    A robot that needs only the paper's secrecy gets its table with its twin
+    (the search engine's program) while those programs stay small
+    (:data:`SECRET_TABLE_STATES`), so that the bound counts what secrecy
+    costs it; the other robots, and robots under stronger secrecy, get their
+    tables without secrecy.
+    """
+    from ..search.size import estimate_states
+    from ..search.solver import Solver
+
+    plain = tuple(r for r in problem.secret if plain_secret(problem, r))
+    paired = problem.replace(secret=plain, secrecy={r: problem.secrecy_of(r) for r in plain})
+    if plain and estimate_states(paired) > SECRET_TABLE_STATES:
+        paired = problem.replace(secret=(), secrecy={})
+    solver = Solver(paired)
+    return [solver.robot_table(j, problem.horizon)[0] for j in range(problem.n_robots)], solver.model
