@@ -58,7 +58,7 @@ def formulate(
     ``pair_keep`` gives secret robots (by index) the pair model restricted to
     the arcs of a mask per layer (see :func:`~.guidance.pair_arc_bounds`);
     ``same``, a model of the same problem, lends its pair sweeps (most of the
-    build time). ``cost_cap``, the cost of a plan known to meet every row,
+    build time) and the bounds behind its cost caps. ``cost_cap``, the cost of a plan known to meet every row,
     drops the nodes of the merged and named flows that lie on no plan that
     cheap (:func:`~.flows.flow_layers`): the optimum stays, the model shrinks.
     """
@@ -71,6 +71,8 @@ def formulate(
     covers, no_final, rest, trivially_false = split_clauses(problem)
     asm = _assembly(problem, no_final, visit_groups(problem, covers, visit_states))
     asm.cost_cap = cost_cap
+    if same is not None:  # the caps' bounds depend on the problem only
+        asm.least, asm.to_go = same.least, same.to_go
     if trivially_false:
         asm.fail("the task is the constant false")
     limits.check()  # the build gives up once the run's time is spent or a signal came
@@ -143,4 +145,6 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         alt_arcs=asm.alt_arcs,
         strong=frozenset(asm.strong),
         cumulative=tuple(asm.cumulative),
+        least=asm.least,
+        to_go=asm.to_go,
     )
