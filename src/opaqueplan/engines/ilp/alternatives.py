@@ -42,6 +42,7 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import scipy.sparse as sp
@@ -49,7 +50,7 @@ import scipy.sparse as sp
 from ...milp import FIRE, WAIT, MILPBuilder
 from ...problem import Problem
 from ...secrecy import blocked_cells, distances
-from .flows import add_conservation, add_flow, synchronise
+from .flows import add_conservation, add_flow, pair_names, synchronise
 from .model import Assembly, Flow
 from .network import pair_layer_arcs
 
@@ -200,8 +201,7 @@ def _add_shadow_pair_flow(asm: Assembly, fl: Flow, pairs: list[sp.csr_matrix], n
         cols = b.add_cols(
             len(pa), upper=1, integer=True, kind=np.where(t_t >= 0, FIRE, WAIT), robot=fl.robot, twin=True,
             substep=s, transition=t_t, cell=nb,
-            names=[f"{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
-                   for x, y, u, v in zip(pa, na, pb, nb)],
+            names=partial(pair_names, f"{name}_{s}", net.places, pa, na, pb, nb),
         )
         fl.add_layer(cols, s, pb, nb, t_t, rsrc=pa, rdst=na)
     asm.flows.append(fl)

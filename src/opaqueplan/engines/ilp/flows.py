@@ -121,6 +121,13 @@ def arc_names(prefix: str, places, a: np.ndarray, c: np.ndarray, states: np.ndar
     return [f"{prefix}_{places[x]}_{places[y]}_v{v}" for x, y, v in zip(a, c, states)]
 
 
+def pair_names(prefix: str, places, pa: np.ndarray, na: np.ndarray, pb: np.ndarray, nb: np.ndarray,
+               states: np.ndarray | None = None) -> list[str]:
+    """``prefix_robotsource_robotdestination_twinsource_twindestination[_vSTATE]`` per pair arc (on export)."""
+    out = [f"{prefix}_{places[x]}_{places[y]}_{places[u]}_{places[v]}" for x, y, u, v in zip(pa, na, pb, nb)]
+    return out if states is None else [f"{o}_v{m}" for o, m in zip(out, states)]
+
+
 def conservation(b: MILPBuilder, fl: Flow, supply: np.ndarray | None, h2: int, n: int) -> None:
     """Flow conservation at every node; supply at layer 0 (or one unit anywhere if None)."""
     cols, st, src, dst = fl.cat("cols"), fl.cat("substep"), fl.cat("src"), fl.cat("dst")

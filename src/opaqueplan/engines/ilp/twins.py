@@ -16,6 +16,8 @@ above, the others as single flows synchronised with the robot's labels.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -25,7 +27,7 @@ from ...problem import Problem
 from ...secrecy import plain_secret
 from .alternatives import Restriction, add_other_twins, restriction
 from .caps import capped_layers, own_final_cells
-from .flows import add_conservation, add_flow, synchronise
+from .flows import add_conservation, add_flow, pair_names, synchronise
 from .model import Assembly, Flow
 from .network import Moves, layer_arcs, pad, pair_layer_arcs, pair_sweep, ranges
 
@@ -158,12 +160,10 @@ def add_pair_flow(
             states = {"msrc": m, "mdst": m | bits[na]}
             reach = np.unique((na * n + nb) * k + states["mdst"])
         cost = pad(problem.weights, 0.0)[t_r]
-        visited = states.get("msrc", np.zeros(len(pa), dtype=np.int64))
         cols = b.add_cols(
             len(pa), cost=cost, upper=1, integer=True, kind=np.where(t_r >= 0, FIRE, WAIT), robot=fl.robot,
             twin=False, substep=s, transition=t_r, cell=na,
-            names=[f"p_{name}_{s}_{net.places[x]}_{net.places[y]}_{net.places[u]}_{net.places[v]}"
-                   + (f"_v{m}" if bits is not None else "") for x, y, u, v, m in zip(pa, na, pb, nb, visited)],
+            names=partial(pair_names, f"p_{name}_{s}", net.places, pa, na, pb, nb, states.get("msrc")),
         )
         fl.add_layer(cols, s, pa, na, t_r, tsrc=pb, tdst=nb, ttrans=t_t, **states)
 
