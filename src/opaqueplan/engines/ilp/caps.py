@@ -11,7 +11,8 @@ is at most U. Two lower bounds, the larger counts:
 2. the task-aware bound of the search engine (:mod:`..search.bounds`): the
    robot's least further cost to an end (final cell, visit atoms) plus the
    least cost at which the other robots complete the task together with
-   that end, from their tables without secrecy and collisions. The visit
+   that end, from their tables without collisions (a secret robot's with
+   its twin where the search engine's program for it is small). The visit
    atoms the robot holds in c are not tracked here, so the least over all
    of them is taken: :func:`task_to_go`.
 
@@ -40,8 +41,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...problem import Problem
 from ...secrecy import plain_secret
 from ...spec import conjuncts, positive_disjunction
+from ..search.model import Model
 from .model import Assembly
 from .network import cost_sweep
 
@@ -133,7 +136,7 @@ def task_to_go(asm: Assembly) -> list[np.ndarray] | None:
     return asm.to_go or None
 
 
-def _task_to_go(problem) -> list[np.ndarray] | None:
+def _task_to_go(problem: Problem) -> list[np.ndarray] | None:
     from ...errors import EngineError
     from ..search.bounds import cost_to_go
     from ..search.combine import completion, union_costs
@@ -164,7 +167,7 @@ def _task_to_go(problem) -> list[np.ndarray] | None:
     return out
 
 
-def _tables(problem):
+def _tables(problem: Problem) -> tuple[list[np.ndarray], Model]:
     """Each robot's least cost per end (atom set), ignoring collisions: lower bounds of its cost in any plan,
     and the search engine's model they index.
 
