@@ -581,3 +581,37 @@ def test_a_cost_cap_at_the_optimum_keeps_an_optimal_plan():
         checked += 1
         pruned += cols < full
     assert checked >= 140 and pruned >= 100, (checked, pruned)
+
+
+def test_auto_horizon_under_stronger_secrecy_finds_the_least_cost_with_and_without_bounds(monkeypatch):
+    """The horizon scan runs the stronger-secrecy programs under cost bounds (engines/search/horizon.py):
+    it finds the least cost over every horizon at its first horizon, as the unbounded scan does, and the
+    fixed-horizon engine (checked against the oracle above) agrees at every horizon up to the limit."""
+    from opaqueplan.engines.search import horizon
+
+    checked = proven = 0
+    for p in [q for q in map(random_secure_problem, range(0, 200, 2)) if not is_plain(q)]:
+        auto = p.replace(horizon=None, max_horizon=4, collisions=frozenset())
+        runs = []
+        for bounded in (True, False):
+            monkeypatch.setattr(horizon, "AUTO_BOUNDS", bounded)
+            try:
+                plan = opaqueplan.solve(auto, engine="search")
+            except InfeasibleError:
+                runs.append(None)
+                continue
+            assert plan.report.ok
+            runs.append((plan.cost, plan.horizon, plan.status))
+        fixed = {h: engine_cost(auto.replace(horizon=h), "search") for h in range(1, 5)}
+        if runs[0] is None:
+            assert runs[1] is None and set(fixed.values()) == {None}, p.name
+            continue
+        (cost, h, status), loose = runs[0], runs[1]
+        assert loose is not None and (cost, h) == pytest.approx(loose[:2]), f"{p.name}: {runs}"
+        best = min(c for c in fixed.values() if c is not None)
+        assert cost == pytest.approx(best) and fixed[h] == pytest.approx(cost), f"{p.name}: {runs}, {fixed}"
+        assert all(c is None or c > cost + 1e-9 for g, c in fixed.items() if g < h)
+        assert status == "optimal" or loose[2] != "optimal"  # bounds never lose a proof
+        checked += 1
+        proven += status == "optimal"
+    assert checked >= 25 and proven >= 10, (checked, proven)

@@ -126,3 +126,57 @@ def test_the_cost_bounds_keep_the_optimum(kw, k, spread, knows):
     h = problem.horizon
     bounded, plain = Solver(problem).bounded_optimum(h)[0], Solver(problem).optimum(h)[0]
     assert bounded == plain
+
+
+def grid_problem(seed: int) -> Problem:
+    """A 6x6 to 8x8 grid with a few obstacles and three or four robots, one or two of them secret
+    (k = 3, a spread or an informed intruder), the paper-shaped task, horizon auto up to 8."""
+    rng = np.random.default_rng(seed)
+    size = int(rng.choice([6, 7, 8]))
+    cells = [(x, y) for y in range(size) for x in range(size)]
+    ws = Workspace.grid(size, size, [cells[int(i)] for i in rng.choice(len(cells), size // 2 + 2, replace=False)])
+    order = [ws.cells[int(c)] for c in rng.permutation(ws.n_cells)]
+    k_robots = int(rng.choice([3, 4]))
+    robots = {f"r{i + 1}": order[i] for i in range(k_robots)}
+    rest = order[k_robots:]
+    regions = {"A": rest[0:2], "B": rest[2:4], "C": rest[4:6], "D": rest[6:8], "E": rest[8:9], "F": rest[9:10]}
+    option = str(rng.choice(["k", "spread", "knows"]))
+    return Problem.create(
+        ws, robots=robots, regions=regions, task="(visit(A) | visit(B)) & visit(C) & !visit(D) & final(E) & final(F)",
+        observation=ObservationModel("column", frozenset(ws.index[c] for c in rest[10:11])),
+        secret=[f"r{i + 1}" for i in range(int(rng.integers(1, 3)))], hide=str(rng.choice(["final", "initial"])),
+        k=2 if option == "spread" else 3, spread=2.0 if option == "spread" else None, knows_task=option == "knows",
+        collisions="ignore", max_horizon=8, name=f"grid-{seed}",
+    )
+
+
+SCAN_SEEDS = 100
+
+
+def test_the_horizon_scan_under_cost_bounds_finds_what_the_scan_without_them_finds(monkeypatch):
+    """``horizon: auto`` under stronger secrecy runs its programs under cost bounds (search/horizon.py): the
+    least cost, found at its first horizon, is the unbounded scan's, and the fixed-horizon engine's there."""
+    from opaqueplan.engines.search import horizon
+
+    found = 0
+    for seed in range(SCAN_SEEDS):
+        problem = grid_problem(seed)
+        runs = []
+        for bounded in (True, False):
+            monkeypatch.setattr(horizon, "AUTO_BOUNDS", bounded)
+            try:
+                plan = opaqueplan.solve(problem, engine="search", price=False)
+            except InfeasibleError:
+                runs.append(None)
+                continue
+            runs.append((plan.cost, plan.horizon, plan.status))
+        assert (runs[0] is None) == (runs[1] is None), f"{problem.name}: {runs}"
+        if runs[0] is None:
+            continue
+        (c, h, status), (c2, h2, status2) = runs
+        assert (c, h) == (c2, h2), f"{problem.name}: {runs}"
+        assert status == "optimal" or status2 != "optimal"  # the bounds never lose a proof
+        fixed = opaqueplan.solve(problem.replace(horizon=h), engine="search", price=False)
+        assert fixed.cost == c
+        found += 1
+    assert found >= 25

@@ -49,55 +49,75 @@ import numpy as np
 from ...plan import Plan, SolveStats
 from ...problem import Problem
 from ..base import Engine, EngineResult, SolveOptions, report_phase
-from .combine import combine
+from .bounds import cost_to_go, state_caps
+from .combine import combine, completion_costs
 from .explain import explain
 from .model import DEFAULT_MAX_HORIZON
 from .programs import RobotDP
 from .size import fits
-from .solver import Solver
+from .solver import BOUND_ROUNDS, Solver
 
 
-def relaxed_bound(solver: Solver) -> float:
-    """Optimum without secrecy and without horizon: a lower bound for every horizon."""
+def relaxed_tables(solver: Solver) -> list[np.ndarray]:
+    """Each robot's table without secrecy and without horizon: lower bounds of its table at every horizon."""
     problem = solver.problem
     starts = list(dict.fromkeys(problem.starts))
     dp = RobotDP(solver.model, list(range(len(starts))), False, starts=starts)
     while not dp.stationary:
         dp.step()
-    tables = [dp.table(starts.index(s))[0] for s in problem.starts]
-    cost, _ = combine(tables, solver.model.truth, solver.model.inf)
+    return [dp.table(starts.index(s))[0] for s in problem.starts]
+
+
+def relaxed_bound(solver: Solver) -> float:
+    """Optimum without secrecy and without horizon: a lower bound for every horizon."""
+    cost, _ = combine(relaxed_tables(solver), solver.model.truth, solver.model.inf)
     return cost
 
 
+#: Under stronger secrecy the scan runs the robots' programs under cost bounds (see :func:`search_auto_horizon`).
+AUTO_BOUNDS = True
+
+Best = tuple[float, int, list[int], list]
+
+
 def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "search") -> EngineResult:
-    """Solve ``problem`` (horizon None) with the search engine over all horizons; see the module doc."""
+    """Solve ``problem`` (horizon None) with the search engine over all horizons; see the module doc.
+
+    Under stronger secrecy the programs of those robots are by far the
+    largest, so the scan first runs them under the cost bounds of
+    :mod:`.bounds` for a guess B (as :meth:`.Solver.bounded_optimum` does
+    at one horizon). The bounds do not depend on the horizon, so a plan of
+    cost at most B keeps its states under them at every horizon, and every
+    stopping rule above holds for the plans of cost at most B: a scan that
+    finds one and stops is exact. A scan that shows no plan of cost at most
+    B at any horizon (or reaches ``max_horizon`` without one) starts again
+    with B raised to the cheapest plan it saw above B, or by a quarter;
+    after :data:`~.solver.BOUND_ROUNDS` guesses the programs run without bounds.
+    """
     t0 = time.perf_counter()
     report_phase(options, "search: compiling the problem")
     solver = Solver(problem)
     build = time.perf_counter() - t0
     limit = problem.max_horizon or DEFAULT_MAX_HORIZON
-    bound = relaxed_bound(solver)
-    best: tuple[float, int, list[int], list] | None = None
-    why = ""
-    h = 0
-    while h < limit:
-        h += 1
-        report_phase(options, f"search, horizon auto: h = {h} ({solver.n_states()} states so far)")
-        cost, entries, tabs = solver.optimum(h)
-        if np.isfinite(cost) and (best is None or cost < best[0] - 1e-9):
-            best = (cost, h, entries, tabs)
-        if best is not None and best[0] <= bound + 1e-9:
-            why = f"cost {best[0]:g} equals the lower bound without secrecy and horizon"
-            break
-        later, _ = combine(solver.future_bounds(), solver.model.truth, np.inf)
-        if best is None and not np.isfinite(later):
-            why = f"no plan can appear after horizon {h}"
-            break
-        if best is not None and later >= best[0] - 1e-9:
-            why = f"no larger horizon can cost less than {later:g}"
-            break
-    else:
-        why = f"stopped at max_horizon {limit}; a larger horizon might cost less"
+    model = solver.model
+    relaxed = relaxed_tables(solver)
+    bound, _ = combine(relaxed, model.truth, model.inf)
+    found = None
+    if AUTO_BOUNDS and solver.strong and len(model.truth) <= 1 << 10 and np.isfinite(bound):
+        completion = {j: completion_costs([t for i, t in enumerate(relaxed) if i != j], model.truth, model.inf)
+                      for j in solver.strong}
+        guess = float(bound)
+        for _ in range(BOUND_ROUNDS):
+            solver.cap_strong({j: state_caps(cost_to_go(model, completion[j]), guess) for j in solver.strong})
+            found, over = _scan(solver, bound, limit, options, guess)
+            if found is not None:
+                break
+            guess = over if np.isfinite(over) else guess + max(1.0, guess / 4)
+        else:
+            solver.cap_strong({j: None for j in solver.strong})
+    if found is None:
+        found, _ = _scan(solver, bound, limit, options)
+    best, h, why = found
     elapsed = time.perf_counter() - t0 - build
     if best is None:
         h_used = h
@@ -116,6 +136,41 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         states=solver.n_states(), notes=(f"horizon auto: h = {hb} (scanned 1..{h}; {why})",),
     )
     return EngineResult("optimal" if proven else "feasible", hb, paths, twins, cost, stats)
+
+
+def _scan(
+    solver: Solver, bound: float, limit: int, options: SolveOptions, guess: float | None = None
+) -> tuple[tuple[Best | None, int, str] | None, float]:
+    """Horizons 1, 2, ... up to ``limit``: (the best plan, the last horizon, why the scan stopped).
+
+    With ``guess`` (the programs under its cost bounds) only plans of cost at
+    most ``guess`` count, and the result is None when the scan shows none at
+    any horizon, or reaches the limit without one; the second value is then
+    the cheapest plan seen above the guess (inf if none).
+    """
+    best: Best | None = None
+    over = np.inf
+    h = 0
+    while h < limit:
+        h += 1
+        report_phase(options, f"search, horizon auto: h = {h} ({solver.n_states()} states so far)")
+        cost, entries, tabs = solver.optimum(h)
+        if guess is not None and np.isfinite(cost) and cost > guess + 1e-9:
+            over = min(over, cost)  # a real plan, but the bounds may have cut a cheaper one at this h
+        elif np.isfinite(cost) and (best is None or cost < best[0] - 1e-9):
+            best = (cost, h, entries, tabs)
+        if best is not None and best[0] <= bound + 1e-9:
+            return (best, h, f"cost {best[0]:g} equals the lower bound without secrecy and horizon"), over
+        later, _ = combine(solver.future_bounds(), solver.model.truth, np.inf)
+        if best is None and (not np.isfinite(later) or (guess is not None and later > guess + 1e-9)):
+            if guess is not None:
+                return None, over  # no plan within the guess at any horizon
+            return (None, h, f"no plan can appear after horizon {h}"), over
+        if best is not None and later >= best[0] - 1e-9:
+            return (best, h, f"no larger horizon can cost less than {later:g}"), over
+    if guess is not None and best is None:
+        return None, over
+    return (best, h, f"stopped at max_horizon {limit}; a larger horizon might cost less"), over
 
 
 def scan_horizons(engine: Engine, problem: Problem, options: SolveOptions) -> EngineResult:

@@ -135,6 +135,11 @@ class Solver:
             self._replace(j, None)
         return self.optimum(h)
 
+    def cap_strong(self, caps: dict[int, np.ndarray | None]) -> None:
+        """Fresh programs for the robots under stronger secrecy, each under its cap (None: no cap)."""
+        for j, cap in caps.items():
+            self._replace(j, cap)
+
     def _replace(self, j: int, cap: np.ndarray | None) -> None:
         """A fresh program for strong robot j, under ``cap``."""
         old = self.where[j][0]
