@@ -17,10 +17,17 @@ first 8), ``+bypass``, ``+disjoint`` (disjoint splitting) and ``all``. The
 variant is set inside the child (``--child``); it is no option of the
 command line. pymapf's CBS (the ``bench`` extra) runs on the MAPF rows.
 
+``--auto`` solves with ``--horizon auto`` instead, side by side with the
+scan started at h = 1 (``cbs.SKIP`` off, the reference) and at the first
+horizon with a plan with conflicts ignored (the default), on MAPF instances
+and the team task with two robot-specific goals added: the scan's own
+seconds (timed in the child) and the whole process's, with their ratios.
+
 Usage::
 
     python benchmarks/bench_cbs.py                     # every instance, the default variant, the peer
     python benchmarks/bench_cbs.py --ablation          # every variant side by side
+    python benchmarks/bench_cbs.py --auto              # horizon auto: the scan from h = 1 against the new start
     python benchmarks/bench_cbs.py --only k40 --time-limit 60
 """
 
@@ -28,8 +35,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -57,6 +66,9 @@ VARIANTS = {
     "+disjoint": {"cardinal": False, "bypass": False, "disjoint": True},
     "all": {"cardinal": True, "bypass": True, "disjoint": True},
 }
+#: ``--auto``: where the ``horizon: auto`` scan starts (``cbs.SKIP``), the reference first
+STARTS = {"from-1": False, "from-first": True}
+AUTO = [("random-32-32-10", 10), ("random-32-32-10", 20), ("random-32-32-10", 30), ("warehouse", 10)]
 
 
 def mapf_instance(key: str, k: int, secret: int = 0) -> tuple[Path, int]:
@@ -81,15 +93,37 @@ def child(variant: str, argv: list[str]) -> None:
     from opaqueplan.cli import main as cli_main
     from opaqueplan.engines.search import cbs
 
-    cbs.VARIANT = cbs.Variant(**VARIANTS[variant])
+    if variant in STARTS:
+        cbs.SKIP = STARTS[variant]
+        scan = cbs.cbs_auto_horizon
+
+        def timed(*args, **kwargs):  # the scan's own time, without start-up, loading and the verifier
+            t0 = time.perf_counter()
+            try:
+                return scan(*args, **kwargs)
+            finally:
+                print(f"scan seconds: {time.perf_counter() - t0:.3f}", file=sys.stderr, flush=True)
+
+        cbs.cbs_auto_horizon = timed
+    else:
+        cbs.VARIANT = cbs.Variant(**VARIANTS[variant])
     sys.argv = ["opaqueplan", *argv]
     cli_main()
 
 
-def ours(path: Path, variant: str | None, limit: float) -> dict:
+def team_instance() -> Path:
+    """The paper-shaped team task of ``bench_mapf.py`` with two robots given their own goal cells."""
+    path = secret_instance()
+    name = path.stem + "-own"
+    text = path.read_text().replace(path.stem, name, 1)
+    text = text.replace('final(G)"', 'final(G) & final(E, r6) & final(F, r7)"', 1)
+    return _write(name, text).path
+
+
+def ours(path: Path, variant: str | None, limit: float, *more: str) -> dict:
     out_json = Path(tempfile.gettempdir()) / f"{path.stem}.cbs.plan.json"  # outside the repository
     out_json.unlink(missing_ok=True)
-    args = solve_args(path, "search", out_json, limit)
+    args = [*solve_args(path, "search", out_json, limit), *more]
     cmd = (
         [sys.executable, __file__, "--child", variant, "--", *args]
         if variant
@@ -106,9 +140,14 @@ def ours(path: Path, variant: str | None, limit: float) -> dict:
         "gen": "",
         "runs": "",
     }
+    scan = re.search(r"scan seconds: ([0-9.]+)", out)
+    res["scan"] = float(scan.group(1)) if scan else float("nan")
+    res["error"] = next((line for line in out.splitlines() if line.startswith("error:")), "")
+    if code == 1 and res["error"].startswith("error: no plan"):
+        res["status"] = "infeasible (exit 1)"
     if code == 0:
         plan = json.loads(out_json.read_text())
-        res.update(cost=f"{plan['cost']:g}", status=plan["status"])
+        res.update(cost=f"{plan['cost']:g}", status=plan["status"], horizon=plan["horizon"])
         stats = plan.get("stats") or {}
         res["nodes"] = stats.get("nodes", 0) or 0
         for note in stats.get("notes", []):
@@ -141,6 +180,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--ablation", action="store_true", help="every variant of the high level side by side")
+    ap.add_argument("--auto", action="store_true", help="horizon auto: the scan from h = 1 against the new start")
     ap.add_argument("--only", default=None, help="instances whose name contains this")
     ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--no-peer", action="store_true")
@@ -149,6 +189,8 @@ def main() -> int:
     if args.child:
         child(args.child, [a for a in args.rest if a != "--"])
         return 0
+    if args.auto:
+        return auto(args.only, args.time_limit)
     rows: list[tuple[Path, str | None]] = []
     for key, k in MAPF:
         rows.append((mapf_instance(key, k)[0], key if key else None))
@@ -176,6 +218,27 @@ def main() -> int:
                 f"{r['mib']:.0f} |",
                 flush=True,
             )
+    return 0
+
+
+def auto(only: str | None, limit: float) -> int:
+    """``--horizon auto`` with the scan from h = 1 and from the first horizon with a plan, side by side."""
+    print("| instance | status | horizon | cost | scan s from 1 | from h0 | ratio | process s from 1 / h0 | ratio |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for path in [*(mapf_instance(key, k)[0] for key, k in AUTO), team_instance()]:
+        if only and only not in path.stem:
+            continue
+        old, new = (ours(path, v, limit, "--horizon", "auto") for v in STARTS)
+        same = all(old.get(x) == new.get(x) for x in ("status", "horizon", "cost", "error"))
+        what = f"{new['status']} | {new.get('horizon', '')} | {new['cost']}"
+        if not same:  # never expected: the new start keeps every result
+            what = f"DIFFERENT: {old['status']} / {new['status']} | {old.get('horizon')} / {new.get('horizon')} | "
+            what += f"{old['cost']} / {new['cost']}"
+        print(
+            f"| {path.stem} | {what} | {old['scan']:.2f} | {new['scan']:.2f} | {old['scan'] / new['scan']:.1f} | "
+            f"{old['wall']:.1f} / {new['wall']:.1f} | {old['wall'] / new['wall']:.1f} |",
+            flush=True,
+        )
     return 0
 
 

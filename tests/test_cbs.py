@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import random
 
 import pytest
 
@@ -237,3 +238,74 @@ def test_the_search_stops_at_the_memory_limit_with_a_plan(monkeypatch):
     monkeypatch.setattr(cbs, "_resident", lambda: 1 << 50)
     res, plan = _cbs_plan(swap("avoid", 4, rows=2))
     assert res.status == "feasible" and plan.cost == 6 and "stopped at the memory limit" in res.stats.notes[0]
+
+
+def far_problem(seed: int) -> Problem:
+    """Two or three robots a few cells from their goals (their own or the team's), ``horizon: auto`` up to 6."""
+    from .test_oracle import COLLISION_MODES
+
+    rng = random.Random(seed)
+    ws = Workspace.grid(*rng.choice([(1, 5), (2, 4), (2, 5), (3, 3)]))
+    cells = list(ws.cells)
+    k = rng.choice([2, 2, 3])
+    starts, goals = rng.sample(cells, k), rng.sample(cells, k)
+    names = [f"r{i + 1}" for i in range(k)]
+    own = rng.random() < 0.6
+    parts = [f"final(G{i + 1}, {r})" if own else f"final(G{i + 1})" for i, r in enumerate(names)]
+    if rng.random() < 0.4:
+        parts.append(rng.choice(["visit(A)", f"visit(A, {rng.choice(names)})"]))
+    return Problem.create(
+        ws,
+        robots=dict(zip(names, starts)),
+        regions={**{f"G{i + 1}": [g] for i, g in enumerate(goals)}, "A": rng.sample(cells, 2)},
+        task=" & ".join(parts),
+        observation=ObservationModel(rng.choice(["column", "row", "none"]), frozenset()),
+        secret=tuple(r for r in names if rng.random() < 0.3),
+        hide=rng.choice(["final", "initial"]),
+        collisions=rng.choice([m for m in COLLISION_MODES if m != "ignore"]),
+        max_horizon=6,
+        name=f"far-{seed}",
+        # stronger secrecy now and then (drawn last: the earlier draws stay as they were)
+        **({"k": 3, "knows_task": rng.random() < 0.5} if rng.random() < 0.5 else {}),
+    )
+
+
+FAR_SEEDS = range(60)
+
+
+def test_horizon_auto_from_the_first_horizon_with_a_plan_gives_the_scan_from_1(monkeypatch):
+    from opaqueplan.engines.base import SolveOptions
+
+    monkeypatch.setattr(cbs, "NODE_LIMIT", 100)  # a few trees prove no plan slowly; a limit ends both scans alike
+    later = infeasible = never = 0
+    for seed in FAR_SEEDS:
+        problem = far_problem(seed)
+        got = {}
+        for skip in (False, True):
+            monkeypatch.setattr(cbs, "SKIP", skip)
+            res = cbs.cbs_auto_horizon(problem, SolveOptions())
+            got[skip] = (res.status, res.horizon, res.cost, res.paths, res.reasons, res.stats.notes)
+        assert got[True] == got[False], f"seed {seed}"
+        start = (cbs.first_horizon(problem, 6) or (None,))[0]
+        later += start is not None and start > 1 and got[True][1] == start  # one horizon later would differ
+        infeasible += got[True][0] == "infeasible"
+        never += start is None and bool(problem.robot_atoms)  # the search at max_horizon alone gives the reasons
+    assert later >= 20 and infeasible >= 4 and never >= 2
+
+
+def test_the_first_horizon_with_a_plan_is_the_oracles_without_collisions():
+    from .test_oracle import oracle
+
+    checked = 0
+    for seed in FAR_SEEDS:
+        problem = far_problem(seed)
+        start = (cbs.first_horizon(problem, 6) or (None,))[0]
+        free = problem.replace(collisions=frozenset())
+        if start is None:
+            assert oracle(free.replace(horizon=6)) is None, f"seed {seed}"
+            continue
+        assert oracle(free.replace(horizon=start)) is not None, f"seed {seed}"
+        if 1 < start <= 3:
+            assert oracle(free.replace(horizon=start - 1)) is None, f"seed {seed}: a plan before {start}"
+            checked += 1
+    assert checked >= 20

@@ -100,6 +100,23 @@ class Tables:
         self.paths: dict[tuple[int, frozenset, int], tuple[np.ndarray, list[int] | None]] = {}
         self.runs = 0
 
+    def grow(self, h: int) -> None:
+        """Read the tables at horizon ``h`` (at least the current one) from now on.
+
+        A program does not depend on the horizon (constraints name markings), only the
+        sub-step its table is read at does: kept programs run on to sub-step 2h, and the
+        tables, paths and aliases read at the old horizon are dropped.
+        """
+        assert h >= self.h
+        self.h = h
+        for key, dp in self.programs.items():
+            dp.advance(2 * h)
+            self.sizes[key] = _nbytes(dp)
+        self.held = sum(self.sizes.values())
+        self.tables.clear()
+        self.alias.clear()
+        self.paths.clear()
+
     def _program(self, j: int, cons: frozenset) -> ConstrainedDP:
         cons = self.alias.get((j, cons), cons)
         key = (j, cons)
