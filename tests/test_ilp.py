@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 import opaqueplan
 from opaqueplan.engines import SolveOptions, get_engine
 from opaqueplan.engines import ilp as ilp_mod
+from opaqueplan.engines.ilp import caps
 from opaqueplan.errors import EngineError, InfeasibleError
 from opaqueplan.examples import REFERENCE, paper_problem
 from opaqueplan.milp import AUX, FIRE, WAIT
@@ -296,6 +297,7 @@ def test_a_solver_stopped_before_the_start_still_returns_the_start(monkeypatch):
 
     monkeypatch.setattr(ilp_mod, "get_backend", lambda name: Stopped())
     monkeypatch.setattr(ilp_mod.CompactILP, "lp_guided", False)
+    monkeypatch.setattr(caps, "task_to_go", lambda asm: None)  # else the caps' lower bound proves the start
     plan = opaqueplan.solve(paper_problem(secret=("r1",)), engine="ilp", time_limit=5)
     assert plan.status == "feasible" and plan.cost == 6 and plan.report.ok
     assert plan.stats.bound == 5.0 and plan.stats.gap == pytest.approx(1 / 6)

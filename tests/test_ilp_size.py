@@ -11,6 +11,7 @@ import pytest
 import opaqueplan
 from opaqueplan.engines.ilp import formulate
 from opaqueplan.engines.ilp.size import column_count
+from opaqueplan.examples import paper_problem
 from opaqueplan.milp import AUX
 from opaqueplan.observation import ObservationModel
 from opaqueplan.problem import Problem
@@ -153,8 +154,29 @@ def test_the_robots_least_costs_alone_prove_a_plan_that_meets_them():
     p = q.replace(task=parse(" & ".join(f"final(goal_r{i + 1}, r{i + 1})" for i in range(4)), q.regions))
     plan = opaqueplan.solve(p, engine="ilp")
     assert plan.status == "optimal" and plan.stats.bound == plan.cost
-    assert any(n.startswith("the robots' least costs alone") for n in plan.stats.notes)
+    assert any(n.startswith("the lower bound of the cost caps") for n in plan.stats.notes)
     # with the team's visit on top (2 more moves here), the bound is below the optimum and the model is solved
     plan = opaqueplan.solve(q, engine="ilp")
     assert plan.status == "optimal" and plan.cost == opaqueplan.solve(q, engine="search").cost == 14
-    assert not any(n.startswith("the robots' least costs alone") for n in plan.stats.notes)
+    assert not any(n.startswith("the lower bound of the cost caps") for n in plan.stats.notes)
+
+
+def test_the_task_aware_bound_proves_a_warm_start_that_meets_it():
+    """The paper's example with r1 secret: each robot's least cost alone is 0, but what the task makes the
+    team pay, with r1's twin, is the optimum 6 (engines/ilp/caps.py): no LP, no branching."""
+    p = paper_problem(secret=("r1",))
+    model = formulate(p, cost_cap=6.0)
+    assert model.lower_bound == 6.0
+    assert float(least_costs_of(p).sum()) == 0.0
+    plan = opaqueplan.solve(p, engine="ilp")
+    assert plan.status == "optimal" and plan.cost == plan.stats.bound == 6
+    assert "the lower bound of the cost caps (6) meets the incumbent" in plan.stats.notes
+
+
+def least_costs_of(p: Problem) -> np.ndarray:
+    from opaqueplan.engines.ilp.caps import least_costs
+    from opaqueplan.engines.ilp.formulate import _assembly
+    from opaqueplan.engines.ilp.task import split_clauses, visit_groups
+
+    covers, no_final, _, _ = split_clauses(p)
+    return least_costs(_assembly(p, no_final, visit_groups(p, covers, 3)))

@@ -113,9 +113,11 @@ def _phases(engine: str, problem) -> list[str]:
     return [e["phase"] for e in events[:-1] if e.get("phase") not in (None, "verifying the plan") and "phase" in e]
 
 
-def test_engines_report_their_long_phases():
+def test_engines_report_their_long_phases(monkeypatch):
+    from opaqueplan.engines.ilp import caps
     from opaqueplan.examples import paper_problem
 
+    monkeypatch.setattr(caps, "task_to_go", lambda asm: None)  # else the caps' lower bound proves the start
     p = paper_problem()
     ilp = _phases("ilp", p)
     # the warm start comes first: a build stopped by the clock falls back on it

@@ -147,9 +147,9 @@ class CompactILP:
             report_phase(options, "ilp: a warm start from the search engine")
         found, search_note = _search_plan(problem, options) if self.warm_start else (None, "")
         cap = found.cost if found is not None and found.paths is not None else None
-        check_size(problem, self.name, options.memory_limit, cap)  # before the model is built
         report_phase(options, f"ilp: building the model for h = {problem.horizon}")
         try:
+            check_size(problem, self.name, options.memory_limit, cap)  # before the model is built
             model = formulate(problem, cost_cap=cap)
             start, proven = _warm_start(problem, model, found)
             if cap is not None and start is None:
@@ -173,10 +173,10 @@ class CompactILP:
             notes.append(search_note if found is None or start is not None else
                          "no warm start (search plan does not fit the model)")
         lp_time, lp_bound = 0.0, None
-        alone = model.lower_bound  # the robots' least costs each alone: every plan costs at least their sum
+        alone = model.lower_bound  # of the cost caps (caps.lower_bound): every plan costs at least that
         if alone is not None and start is not None and float(model.milp.c @ start + model.milp.offset) <= alone + 1e-9:
             lp_bound = alone
-            notes.append(f"the robots' least costs alone ({alone:g}) meet the incumbent")
+            notes.append(f"the lower bound of the cost caps ({alone:g}) meets the incumbent")
         # The guidance reads HiGHS's LP duals; another backend gets the model as built, so that
         # --solver NAME always means that NAME solves it.
         elif self.lp_guided and start is not None and backend.name == "highs":

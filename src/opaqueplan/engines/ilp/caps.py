@@ -39,22 +39,31 @@ True
 
 from __future__ import annotations
 
+import weakref
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from ... import limits
+from ...errors import EngineError
 from ...problem import Problem
 from ...secrecy import plain_secret
 from ...spec import conjuncts, positive_disjunction
-from ..search.model import Model
 from .model import Assembly
 from .network import cost_sweep
 
-#: The combination step behind the task-aware bound runs up to this many table entries (2**atoms).
-MAX_ENTRIES = 1 << 10
-#: ... and up to this many robots times entries (its folds cost about that many numpy calls).
-MAX_WORK = 1 << 16
-#: Secret robots' tables come from their programs with twins while these have at most this many states.
-SECRET_TABLE_STATES = 20_000_000
+if TYPE_CHECKING:
+    from ..search.model import Model
 
+#: The combination step behind the task-aware bound runs up to this many robots times table entries
+#: (its folds cost about that many numpy calls) ...
+MAX_WORK = 1 << 16
+#: ... and its shortest paths over (cell, visit mask) up to this many nodes times distinct robots
+#: (about 1 s per million on the development machine).
+MAX_GRAPH = 1 << 22
+#: Secret robots' tables come from their programs with twins while the search engine's estimate of the
+#: problem's states (only those robots secret) is at most this.
+SECRET_TABLE_STATES = 20_000_000
 
 def capped_layers(
     asm: Assembly, robots: tuple[int, ...], final_ok: np.ndarray, task_aware: bool = True
@@ -64,7 +73,8 @@ def capped_layers(
     A node is kept when some robot of the flow can pass it within the cap
     (see the module's text); ``task_aware=False`` uses the first bound only.
     """
-    cap = float(asm.cost_cap) + 1e-9 * max(1.0, abs(float(asm.cost_cap)))  # type: ignore[arg-type]
+    assert asm.cost_cap is not None
+    cap = float(asm.cost_cap) + 1e-9 * max(1.0, abs(float(asm.cost_cap)))
     problem, n = asm.problem, asm.n
     least = least_costs(asm)
     to_go = task_to_go(asm) if task_aware else None
@@ -125,46 +135,59 @@ def least_costs(asm: Assembly) -> np.ndarray:
 
 
 def task_to_go(asm: Assembly) -> list[np.ndarray] | None:
-    """Per robot, per cell: a lower bound of what a plan still pays once the robot is there (cached).
+    """Per robot, per cell: a lower bound of what a plan still pays once the robot is there.
 
     None (no task-aware bound) for tasks with robot-specific atoms, whose
-    atoms only some robots can make true, or with more than
-    :data:`MAX_ENTRIES` table entries.
+    atoms only some robots can make true, or too large for the limits above.
+    Computed once per problem: the size estimate and the builds share it.
     """
-    if asm.to_go is None:
-        asm.to_go = _task_to_go(asm.problem) or []
-    return asm.to_go or None
+    problem = asm.problem
+    if problem not in _TO_GO:
+        _TO_GO[problem] = _task_to_go(problem)
+    return _TO_GO[problem]
+
+
+def lower_bound(asm: Assembly) -> float:
+    """A lower bound of every plan's cost: the robots' least costs alone, summed, or the task-aware bound
+    at a robot's start, whichever is larger."""
+    alone = float(least_costs(asm).sum())
+    to_go = task_to_go(asm)
+    if to_go is None:
+        return alone
+    return max(alone, max(float(to_go[j][s]) for j, s in enumerate(asm.problem.starts)))
+
+
+# the task-aware bounds of a problem (frozen), kept while it is alive
+_TO_GO: weakref.WeakKeyDictionary[Problem, list[np.ndarray] | None] = weakref.WeakKeyDictionary()
 
 
 def _task_to_go(problem: Problem) -> list[np.ndarray] | None:
-    from ...errors import EngineError
-    from ..search.bounds import cost_to_go
-    from ..search.combine import completion, union_costs
+    from ..search.bounds import MAX_ENTRIES, completions, costs_to_go
     from ..search.model import compile_problem
 
     if problem.robot_atoms:
         return None
     try:
-        size = len(compile_problem(problem).truth)
+        model = compile_problem(problem)
     except EngineError:  # too many atoms for the combination step
         return None
-    if size > MAX_ENTRIES or problem.n_robots * size > MAX_WORK:
+    size, k = len(model.truth), problem.n_robots
+    if size > MAX_ENTRIES or k * size > MAX_WORK or len(set(problem.starts)) * model.n * model.M > MAX_GRAPH:
         return None
+    limits.check()
     tables, model = _tables(problem)
-    inf, k = model.inf, problem.n_robots
-    # the others of robot j are the robots before it and after it: prefix and suffix unions, then one join
-    before = [union_costs([], size, inf)]
-    for t in tables[:-1]:
-        before.append(union_costs([before[-1], t], size, inf))
-    after = [union_costs([], size, inf)]
-    for t in tables[:0:-1]:
-        after.append(union_costs([after[-1], t], size, inf))
-    after.reverse()
-    out = []
-    for j in range(k):
-        others = completion(union_costs([before[j], after[j]], size, inf), model.truth)
-        out.append(cost_to_go(model, others).reshape(model.n, model.M).min(axis=1))
-    return out
+    # robots with equal tables (the same start, the same secrecy) have the same others: one bound for them
+    first: dict[bytes, int] = {}
+    for j, t in enumerate(tables):
+        first.setdefault(t.tobytes(), j)
+    if len(first) * model.n * model.M > MAX_GRAPH:
+        return None
+    reps = list(first.values())
+    others = completions(tables, model.truth, model.inf, reps)
+    limits.check()
+    H = costs_to_go(model, [others[j] for j in reps]).reshape(len(reps), model.n, model.M).min(axis=2)
+    row = {key: i for i, key in enumerate(first)}
+    return [H[row[t.tobytes()]] for t in tables]
 
 
 def _tables(problem: Problem) -> tuple[list[np.ndarray], Model]:

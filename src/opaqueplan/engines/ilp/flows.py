@@ -40,7 +40,8 @@ def add_merged_flow(asm: Assembly) -> None:
 def flow_layers(asm: Assembly, start: np.ndarray, final_ok: np.ndarray, robots: tuple[int, ...]) -> list[np.ndarray]:
     """The node masks of a flow of ``robots`` from ``start``: reachable, able to end in ``final_ok``, and,
     under a cost cap (``asm.cost_cap``, the cost of a known plan), on a trajectory cheap enough
-    (:func:`~.caps.capped_layers`: every plan of cost <= U keeps its nodes, so the optimum stays).
+    (:func:`~.caps.capped_layers`, from each robot's own start: every plan of cost <= U keeps its
+    nodes, so the optimum stays).
     """
     if asm.cost_cap is None:
         return sweep(asm.moves, start, asm.allowed, final_ok, asm.h2)

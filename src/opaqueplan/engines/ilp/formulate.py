@@ -29,7 +29,7 @@ from ...errors import EngineError
 from ...milp import MILP
 from ...problem import Problem
 from .capacity import add_capacity_rows, switch_map
-from .caps import least_costs
+from .caps import lower_bound
 from .codec import index_arcs, twin_columns
 from .flows import add_merged_flow, add_named_flows
 from .model import Assembly, ILPModel
@@ -58,9 +58,10 @@ def formulate(
     ``pair_keep`` gives secret robots (by index) the pair model restricted to
     the arcs of a mask per layer (see :func:`~.guidance.pair_arc_bounds`);
     ``same``, a model of the same problem, lends its pair sweeps (most of the
-    build time) and the bounds behind its cost caps. ``cost_cap``, the cost of a plan known to meet every row,
-    drops the nodes of the merged and named flows that lie on no plan that
-    cheap (:func:`~.flows.flow_layers`): the optimum stays, the model shrinks.
+    build time). ``cost_cap``, the cost of a plan known to meet every row,
+    drops the nodes of every robot's flow (and a secret robot's pairs) that
+    lie on no plan that cheap (:mod:`.caps`): the optimum stays, the model
+    shrinks, and ``lower_bound`` bounds every plan from below.
     """
     if isinstance(visit_states, bool) or not isinstance(visit_states, int) or visit_states < 0:
         raise EngineError(f"engine ilp: visit_states must be an integer >= 0, got {visit_states!r}")
@@ -71,8 +72,6 @@ def formulate(
     covers, no_final, rest, trivially_false = split_clauses(problem)
     asm = _assembly(problem, no_final, visit_groups(problem, covers, visit_states))
     asm.cost_cap = cost_cap
-    if same is not None:  # the caps' bounds depend on the problem only
-        asm.least, asm.to_go = same.least, same.to_go
     if trivially_false:
         asm.fail("the task is the constant false")
     limits.check()  # the build gives up once the run's time is spent or a signal came
@@ -136,7 +135,7 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         pairs=asm.pairs,
         pair_arcs=asm.pair_arcs,
         options=options,
-        lower_bound=None if asm.cost_cap is None else float(least_costs(asm).sum()),
+        lower_bound=None if asm.cost_cap is None else lower_bound(asm),
         switch_cols=switch_cols,
         switch_on=switch_on,
         n_twins=asm.n_twins,
@@ -145,6 +144,4 @@ def _finish(asm: Assembly, options: dict) -> ILPModel:
         alt_arcs=asm.alt_arcs,
         strong=frozenset(asm.strong),
         cumulative=tuple(asm.cumulative),
-        least=asm.least,
-        to_go=asm.to_go,
     )

@@ -108,7 +108,6 @@ class Assembly:
     # the cost of a known plan: flows keep only nodes on trajectories that can be part of a plan this cheap
     cost_cap: float | None = None
     least: np.ndarray | None = None  # per robot, its least cost alone (caps.least_costs)
-    to_go: list[np.ndarray] | None = None  # per robot, the task-aware bound per cell (caps.task_to_go; [] if none)
 
     @property
     def weights(self) -> np.ndarray:
@@ -152,7 +151,7 @@ class ILPModel:
     # the formulate() arguments that built it (twin_model, visit_states)
     options: dict = field(default_factory=dict)
     named: tuple[int, ...] = ()  # non-secret robots with a flow of their own (named by robot-specific atoms)
-    # under a cost cap, the sum of the robots' least costs each alone (caps.least_costs): a lower bound
+    # under a cost cap, a lower bound of every plan's cost (caps.lower_bound)
     lower_bound: float | None = None
     # collision switches: a binary column per row of switch_on, 1 exactly when an arc of that row carries flow
     switch_cols: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -166,9 +165,6 @@ class ILPModel:
     # secret robots under stronger secrecy (their twins are a list), and the cumulative order columns
     strong: frozenset[int] = frozenset()
     cumulative: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...] = ()
-    # the cost caps' bounds (caps.least_costs, caps.task_to_go), lent to a model of the same problem
-    least: np.ndarray | None = None
-    to_go: list[np.ndarray] | None = None
 
     def switches_of(self, x: np.ndarray) -> np.ndarray:
         """The switch values that go with the arc values ``x`` (a plan's, for a warm start)."""

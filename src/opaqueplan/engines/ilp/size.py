@@ -6,9 +6,10 @@ each arc's source, as :func:`~.flows.add_state_flow` builds them). A secret
 robot is counted as its real flow plus one twin flow per twin, each swept
 on its own (the pair sweep the model uses keeps fewer), or the pair model
 (twin 1's pair flow and a shadow pair flow per further twin) where
-``auto`` could take it. Under a cost cap (a known plan's cost) every
-robot is counted on its capped layers (:mod:`.caps`), a twin on the
-cells it can reach showing the labels its robot can show.
+``auto`` could take it. A twin is counted on the cells it can reach
+showing only labels its robot can show in each sub-step (a superset of
+the pairs' twin cells). Under a cost cap (a known plan's cost) every
+robot is counted on its capped layers (:mod:`.caps`).
 
 Examples
 --------

@@ -26,7 +26,38 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import limits
+from .combine import completion, join, union_costs
 from .model import Model
+
+#: Cost bounds are made for tasks with up to this many table entries (2**atoms): each robot's completion
+#: folds the other robots' tables, at up to this many numpy calls a table.
+MAX_ENTRIES = 1 << 10
+
+
+def completions(tables: list[np.ndarray], truth: np.ndarray, inf: float, robots: list[int]) -> dict[int, np.ndarray]:
+    """Per robot j of ``robots``: what the *other* robots (one entry of each table) must pay to make the task
+    true together with j's entry e (``completion[e]``; inf where they cannot).
+
+    The others of j are the robots before it and after it: their unions are kept
+    as prefixes and suffixes, so all robots together cost about 3 x len(tables) folds.
+
+    >>> t = [np.array([0.0, 3.0, np.inf, 5.0]), np.array([0.0, np.inf, 1.0, np.inf])]
+    >>> {j: c.tolist() for j, c in completions(t, np.array([False, False, False, True]), np.inf, [0, 1]).items()}
+    {0: [inf, 1.0, inf, 0.0], 1: [5.0, 5.0, 3.0, 0.0]}
+    """
+    size = len(truth)
+    unit = union_costs([], size, inf)
+    before = [unit]
+    for t in tables[:-1]:
+        limits.check()
+        before.append(join(before[-1], t, inf))
+    after = [unit]
+    for t in tables[:0:-1]:
+        limits.check()
+        after.append(join(after[-1], t, inf))
+    after.reverse()
+    return {j: completion(join(before[j], after[j], inf), truth) for j in robots}
 
 
 def cost_to_go(model: Model, completion: np.ndarray) -> np.ndarray:
@@ -35,7 +66,12 @@ def cost_to_go(model: Model, completion: np.ndarray) -> np.ndarray:
     ``completion[e]`` is what the other robots must still pay when the robot ends
     with entry ``e = vmask | fmask << a``; moves avoid forbidden cells, waiting is free.
     """
-    # imported here: scipy's graph module pulls in its linear algebra (0.3 s), needed only under stronger secrecy
+    return costs_to_go(model, [completion])[0]
+
+
+def costs_to_go(model: Model, completions: list[np.ndarray]) -> np.ndarray:
+    """:func:`cost_to_go` for several completions at once: one row each, over one graph and one Dijkstra run."""
+    # imported here: scipy's graph module pulls in its linear algebra (0.3 s), needed only under cost bounds
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
@@ -50,25 +86,33 @@ def cost_to_go(model: Model, completion: np.ndarray) -> np.ndarray:
     s, d, wt = np.concatenate(src), np.concatenate(dst), np.concatenate(w)
     masks = np.arange(M)
     # backwards: (d, m | vbits[d]) -> (s, m), for every mask m
-    rows = (d[:, None] * M + (masks[None, :] | model.vbits[d][:, None])).ravel()
-    cols = (s[:, None] * M + masks[None, :]).ravel()
-    vals = np.repeat(wt, M)
-    # the source (node n * M) joins every end (cell, mask) at the cost of completing its entry
+    rows = [(d[:, None] * M + (masks[None, :] | model.vbits[d][:, None])).ravel()]
+    cols = [(s[:, None] * M + masks[None, :]).ravel()]
+    vals = [np.repeat(wt, M)]
+    # source i (node n * M + i) joins every end (cell, mask) at the cost of completing its entry
     cells = np.repeat(np.arange(n), M)
     ends = np.tile(masks, n)
     entry = ends | (model.fbits[cells] << a)
-    tail = completion[entry]
-    ok = np.isfinite(tail)
-    rows = np.concatenate([rows, np.full(int(ok.sum()), n * M)])
-    cols = np.concatenate([cols, (cells * M + ends)[ok]])
-    vals = np.concatenate([vals, tail[ok]])
+    for i, comp in enumerate(completions):
+        tail = comp[entry]
+        ok = np.isfinite(tail)
+        rows.append(np.full(int(ok.sum()), n * M + i))
+        cols.append((cells * M + ends)[ok])
+        vals.append(tail[ok])
+    r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
     # one edge per (row, col), the cheapest (a sparse matrix would add duplicates up)
-    order = np.lexsort((vals, cols, rows))
-    rows, cols, vals = rows[order], cols[order], vals[order]
-    first = np.ones(len(rows), dtype=bool)
-    first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
-    graph = csr_matrix((vals[first], (rows[first], cols[first])), shape=(n * M + 1, n * M + 1))
-    return dijkstra(graph, directed=True, indices=n * M)[: n * M]
+    order = np.lexsort((v, c, r))
+    r, c, v = r[order], c[order], v[order]
+    first = np.ones(len(r), dtype=bool)
+    first[1:] = (r[1:] != r[:-1]) | (c[1:] != c[:-1])
+    size = n * M + len(completions)
+    graph = csr_matrix((v[first], (r[first], c[first])), shape=(size, size))
+    out = np.empty((len(completions), n * M))
+    for i in range(0, len(completions), 4):  # a few sources a run: the clock is looked at in between
+        limits.check()
+        rows_i = np.arange(n * M + i, min(n * M + i + 4, size))
+        out[i : i + len(rows_i)] = np.atleast_2d(dijkstra(graph, directed=True, indices=rows_i))[:, : n * M]
+    return out
 
 
 def state_caps(to_go: np.ndarray, bound: float) -> np.ndarray:

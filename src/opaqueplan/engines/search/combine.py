@@ -56,6 +56,15 @@ def combine(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> tuple[fl
     return cost, entries
 
 
+def join(D: np.ndarray, E: np.ndarray, inf: float) -> np.ndarray:
+    """The least cost of each atom set as a union of one set of ``D`` and one of ``E`` (both per exact set).
+
+    >>> join(np.array([0.0, 3.0, np.inf, np.inf]), np.array([np.inf, np.inf, 1.0, 5.0]), np.inf).tolist()
+    [inf, inf, 1.0, 4.0]
+    """
+    return _fold(D, E, inf)[0]
+
+
 def union_costs(tables: list[np.ndarray], size: int, inf: float) -> np.ndarray:
     """``D[y]``: the least total of ``tables`` (one entry each, of ``size`` entries) whose union is exactly y.
 
@@ -73,13 +82,3 @@ def completion(D: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``R[e]``: the least ``D[y]`` over the atom sets y that make the task true together with e."""
     y = np.arange(len(truth))
     return np.array([D[truth[y | e]].min(initial=np.inf) for e in range(len(truth))])
-
-
-def completion_costs(tables: list[np.ndarray], truth: np.ndarray, inf: float) -> np.ndarray:
-    """``R[e]``: the least total of ``tables`` (one entry each) that makes the task true together with entry e.
-
-    >>> t = [np.array([0.0, 3.0, np.inf, 5.0])]
-    >>> completion_costs(t, np.array([False, False, False, True]), np.inf).tolist()
-    [5.0, 5.0, 3.0, 0.0]
-    """
-    return completion(union_costs(tables, len(truth), inf), truth)

@@ -49,8 +49,8 @@ import numpy as np
 from ...plan import Plan, SolveStats
 from ...problem import Problem
 from ..base import Engine, EngineResult, SolveOptions, report_phase
-from .bounds import cost_to_go, state_caps
-from .combine import combine, completion_costs
+from .bounds import MAX_ENTRIES, completions, cost_to_go, state_caps
+from .combine import combine
 from .explain import explain
 from .model import DEFAULT_MAX_HORIZON
 from .programs import RobotDP
@@ -103,14 +103,15 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
     relaxed = relaxed_tables(solver)
     bound, _ = combine(relaxed, model.truth, model.inf)
     found = None
-    if AUTO_BOUNDS and solver.strong and len(model.truth) <= 1 << 10 and np.isfinite(bound):
-        completion = {j: completion_costs([t for i, t in enumerate(relaxed) if i != j], model.truth, model.inf)
-                      for j in solver.strong}
+    if AUTO_BOUNDS and solver.strong and len(model.truth) <= MAX_ENTRIES and np.isfinite(bound):
+        completion = completions(relaxed, model.truth, model.inf, solver.strong)
         guess = float(bound)
-        for _ in range(BOUND_ROUNDS):
+        for rounds in range(1, BOUND_ROUNDS + 1):
             solver.cap_strong({j: state_caps(cost_to_go(model, completion[j]), guess) for j in solver.strong})
             found, over = _scan(solver, bound, limit, options, guess)
             if found is not None:
+                best, h, why = found
+                found = best, h, f"{why}; under cost bounds for plans up to {guess:g}, round {rounds}"
                 break
             guess = over if np.isfinite(over) else guess + max(1.0, guess / 4)
         else:

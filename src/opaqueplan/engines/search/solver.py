@@ -14,8 +14,8 @@ import numpy as np
 
 from ...problem import Problem
 from ...secrecy import plain_secret
-from .bounds import cost_to_go, state_caps
-from .combine import combine, completion_costs
+from .bounds import MAX_ENTRIES, completions, cost_to_go, state_caps
+from .combine import combine
 from .model import compile_problem
 from .programs import DENSE_PAIR_LIMIT, RobotDP
 from .tuples import strong_program
@@ -37,6 +37,7 @@ class Solver:
         secret = [j for j in problem.secret_index if j not in strong]
         plain = [j for j in range(problem.n_robots) if j not in problem.secret_index]
         self.programs: list[RobotDP] = []
+        self.replaced_states = 0
         self.where: list[tuple[RobotDP, int]] = [None] * problem.n_robots  # type: ignore[list-item]
         # as many secret robots per program as keep its pair index dense
         per = max(1, DENSE_PAIR_LIMIT // max(1, self.model.n ** 2))
@@ -101,7 +102,7 @@ class Solver:
         Each round's capped tables tighten the lower bounds behind the next caps.
         """
         model = self.model
-        if not self.strong or len(model.truth) > 1 << 10:
+        if not self.strong or len(model.truth) > MAX_ENTRIES:
             return self.optimum(h)
         for dp in self.programs:
             if dp.robots[0] not in self.strong:
@@ -118,10 +119,8 @@ class Solver:
         for _ in range(BOUND_ROUNDS):
             if not np.isfinite(B):
                 break
-            completion = {}
-            for j in self.strong:
-                completion[j] = completion_costs([t for i, t in enumerate(lower) if i != j], model.truth, model.inf)
-                self._replace(j, state_caps(cost_to_go(model, completion[j]), B))
+            completion = completions(lower, model.truth, model.inf, self.strong)
+            self.cap_strong({j: state_caps(cost_to_go(model, completion[j]), B) for j in self.strong})
             cost, entries, tabs = self.optimum(h)
             if cost <= B:
                 return cost, entries, tabs
@@ -143,6 +142,7 @@ class Solver:
     def _replace(self, j: int, cap: np.ndarray | None) -> None:
         """A fresh program for strong robot j, under ``cap``."""
         old = self.where[j][0]
+        self.replaced_states += old.states_seen  # the work of a program is counted when it is replaced too
         dp = strong_program(self.model, j)
         dp.cap = cap
         self.programs[self.programs.index(old)] = dp
@@ -163,7 +163,8 @@ class Solver:
         return paths, twins
 
     def n_states(self) -> int:
-        return sum(d.states_seen for d in self.programs)
+        """States touched so far, by every program (replaced ones included)."""
+        return self.replaced_states + sum(d.states_seen for d in self.programs)
 
 
 #: Cost-bound rounds before the programs run without caps.
