@@ -53,7 +53,7 @@ from .model import Assembly
 from .network import cost_sweep
 
 if TYPE_CHECKING:
-    from ..search.model import Model
+    from ..search.solver import Solver
 
 #: The combination step behind the task-aware bound runs up to this many robots times table entries
 #: (its folds cost about that many numpy calls) ...
@@ -74,6 +74,13 @@ def capped_layers(
     (see the module's text); ``task_aware=False`` uses the first bound only.
     """
     assert asm.cost_cap is not None
+    key = (robots, final_ok.tobytes(), task_aware)
+    if key not in asm.capped:  # a secret robot's twins ask again
+        asm.capped[key] = _capped_layers(asm, robots, final_ok, task_aware)
+    return asm.capped[key]
+
+
+def _capped_layers(asm: Assembly, robots: tuple[int, ...], final_ok: np.ndarray, task_aware: bool) -> list[np.ndarray]:
     cap = float(asm.cost_cap) + 1e-9 * max(1.0, abs(float(asm.cost_cap)))
     problem, n = asm.problem, asm.n
     least = least_costs(asm)
@@ -163,25 +170,23 @@ _TO_GO: weakref.WeakKeyDictionary[Problem, list[np.ndarray] | None] = weakref.We
 
 def _task_to_go(problem: Problem) -> list[np.ndarray] | None:
     from ..search.bounds import MAX_ENTRIES, completions, costs_to_go
-    from ..search.model import compile_problem
 
     if problem.robot_atoms:
         return None
     try:
-        model = compile_problem(problem)
+        solver = _solver(problem)
     except EngineError:  # too many atoms for the combination step
         return None
+    model = solver.model
     size, k = len(model.truth), problem.n_robots
     if size > MAX_ENTRIES or k * size > MAX_WORK or len(set(problem.starts)) * model.n * model.M > MAX_GRAPH:
         return None
     limits.check()
-    tables, model = _tables(problem)
+    tables = [solver.robot_table(j, problem.horizon)[0] for j in range(k)]
     # robots with equal tables (the same start, the same secrecy) have the same others: one bound for them
     first: dict[bytes, int] = {}
     for j, t in enumerate(tables):
         first.setdefault(t.tobytes(), j)
-    if len(first) * model.n * model.M > MAX_GRAPH:
-        return None
     reps = list(first.values())
     others = completions(tables, model.truth, model.inf, reps)
     limits.check()
@@ -190,15 +195,14 @@ def _task_to_go(problem: Problem) -> list[np.ndarray] | None:
     return [H[row[t.tobytes()]] for t in tables]
 
 
-def _tables(problem: Problem) -> tuple[list[np.ndarray], Model]:
-    """Each robot's least cost per end (atom set), ignoring collisions: lower bounds of its cost in any plan,
-    and the search engine's model they index.
+def _solver(problem: Problem) -> Solver:
+    """The search engine's programs whose tables (each robot's least cost per end, ignoring collisions)
+    bound each robot's cost in any plan from below.
 
-    A robot that needs only the paper's secrecy gets its table with its twin
-    (the search engine's program) while those programs stay small
-    (:data:`SECRET_TABLE_STATES`), so that the bound counts what secrecy
-    costs it; the other robots, and robots under stronger secrecy, get their
-    tables without secrecy.
+    A robot that needs only the paper's secrecy runs with its twin while those
+    programs stay small (:data:`SECRET_TABLE_STATES`), so that the bound counts
+    what secrecy costs it; the other robots, and robots under stronger secrecy,
+    run without secrecy.
     """
     from ..search.size import estimate_states
     from ..search.solver import Solver
@@ -207,5 +211,4 @@ def _tables(problem: Problem) -> tuple[list[np.ndarray], Model]:
     paired = problem.replace(secret=plain, secrecy={r: problem.secrecy_of(r) for r in plain})
     if plain and estimate_states(paired) > SECRET_TABLE_STATES:
         paired = problem.replace(secret=(), secrecy={})
-    solver = Solver(paired)
-    return [solver.robot_table(j, problem.horizon)[0] for j in range(problem.n_robots)], solver.model
+    return Solver(paired)

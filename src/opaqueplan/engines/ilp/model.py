@@ -108,6 +108,7 @@ class Assembly:
     # the cost of a known plan: flows keep only nodes on trajectories that can be part of a plan this cheap
     cost_cap: float | None = None
     least: np.ndarray | None = None  # per robot, its least cost alone (caps.least_costs)
+    capped: dict = field(default_factory=dict)  # capped node masks per (robots, final cells) (caps.capped_layers)
 
     @property
     def weights(self) -> np.ndarray:

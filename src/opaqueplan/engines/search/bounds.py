@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ... import limits
-from .combine import completion, join, union_costs
+from .combine import completion, join
 from .model import Model
 
 #: Cost bounds are made for tasks with up to this many table entries (2**atoms): each robot's completion
@@ -46,8 +46,8 @@ def completions(tables: list[np.ndarray], truth: np.ndarray, inf: float, robots:
     >>> {j: c.tolist() for j, c in completions(t, np.array([False, False, False, True]), np.inf, [0, 1]).items()}
     {0: [inf, 1.0, inf, 0.0], 1: [5.0, 5.0, 3.0, 0.0]}
     """
-    size = len(truth)
-    unit = union_costs([], size, inf)
+    unit = np.full(len(truth), np.inf)  # no robot: only the empty atom set, at no cost
+    unit[0] = 0.0
     before = [unit]
     for t in tables[:-1]:
         limits.check()
@@ -115,6 +115,10 @@ def costs_to_go(model: Model, completions: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-def state_caps(to_go: np.ndarray, bound: float) -> np.ndarray:
-    """The most each (cell, mask) state may cost under the guess ``bound`` (with a rounding margin)."""
-    return bound - to_go + 1e-9 * max(1.0, abs(bound))
+def state_caps(model: Model, completion: dict[int, np.ndarray], bound: float) -> dict[int, np.ndarray]:
+    """Per robot j, the most each of its (cell, mask) states may cost under the guess ``bound``, from its
+    ``completion[j]`` (with a rounding margin); one shortest-path run for all of them."""
+    robots = list(completion)
+    H = costs_to_go(model, [completion[j] for j in robots])
+    margin = 1e-9 * max(1.0, abs(bound))
+    return {j: bound - H[i] + margin for i, j in enumerate(robots)}

@@ -65,19 +65,6 @@ def join(D: np.ndarray, E: np.ndarray, inf: float) -> np.ndarray:
     return _fold(D, E, inf)[0]
 
 
-def union_costs(tables: list[np.ndarray], size: int, inf: float) -> np.ndarray:
-    """``D[y]``: the least total of ``tables`` (one entry each, of ``size`` entries) whose union is exactly y.
-
-    >>> union_costs([np.array([0.0, 3.0, np.inf, 5.0]), np.array([0.0, np.inf, 1.0, np.inf])], 4, np.inf).tolist()
-    [0.0, 3.0, 1.0, 4.0]
-    """
-    D = np.full(size, np.inf)
-    D[0] = 0.0
-    for T in tables:
-        D = _fold(D, T, inf)[0]
-    return D
-
-
 def completion(D: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``R[e]``: the least ``D[y]`` over the atom sets y that make the task true together with e."""
     y = np.arange(len(truth))

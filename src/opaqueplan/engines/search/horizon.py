@@ -49,7 +49,7 @@ import numpy as np
 from ...plan import Plan, SolveStats
 from ...problem import Problem
 from ..base import Engine, EngineResult, SolveOptions, report_phase
-from .bounds import MAX_ENTRIES, completions, cost_to_go, state_caps
+from .bounds import MAX_ENTRIES, completions, state_caps
 from .combine import combine
 from .explain import explain
 from .model import DEFAULT_MAX_HORIZON
@@ -66,12 +66,6 @@ def relaxed_tables(solver: Solver) -> list[np.ndarray]:
     while not dp.stationary:
         dp.step()
     return [dp.table(starts.index(s))[0] for s in problem.starts]
-
-
-def relaxed_bound(solver: Solver) -> float:
-    """Optimum without secrecy and without horizon: a lower bound for every horizon."""
-    cost, _ = combine(relaxed_tables(solver), solver.model.truth, solver.model.inf)
-    return cost
 
 
 #: Under stronger secrecy the scan runs the robots' programs under cost bounds (see :func:`search_auto_horizon`).
@@ -107,7 +101,7 @@ def search_auto_horizon(problem: Problem, options: SolveOptions, name: str = "se
         completion = completions(relaxed, model.truth, model.inf, solver.strong)
         guess = float(bound)
         for rounds in range(1, BOUND_ROUNDS + 1):
-            solver.cap_strong({j: state_caps(cost_to_go(model, completion[j]), guess) for j in solver.strong})
+            solver.cap_strong(state_caps(model, completion, guess))
             found, over = _scan(solver, bound, limit, options, guess)
             if found is not None:
                 best, h, why = found

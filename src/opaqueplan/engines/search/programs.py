@@ -406,10 +406,21 @@ class RobotDP:
         if layer == self.layer and self.monotone:
             part = slice(slot * size, (slot + 1) * size)
             return self.T[part].copy(), self.T_state[part].copy()
-        V = self.costs_at(layer)
-        live = np.flatnonzero(V[: len(self.index) * self.M] < self.m.inf)
-        live = live[(self.index.slot[live // self.M] == slot) & self._end_ok(live // self.M)]
-        ent = self._entries(live) - slot * size
+        return self.end_table(self.costs_at(layer), slot)
+
+    def end_table(
+        self, V: np.ndarray, slot: int = 0, cells: np.ndarray | None = None, bits: int = -1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, state) per entry from the costs ``V`` of one layer: the slot's end states that meet the
+        secrecy condition (with ``cells``, a mask, only those whose robot is in one), entries masked by ``bits``."""
+        size, M = self.size, self.M
+        live = np.flatnonzero(V[: len(self.index) * M] < self.m.inf)
+        pairs = live // M
+        keep = (self.index.slot[pairs] == slot) & self._end_ok(pairs)
+        if cells is not None:
+            keep &= cells[self.index.real[pairs]]
+        live = live[keep]
+        ent = (self._entries(live) - slot * size) & bits
         cost = np.full(size, self.m.inf)
         vals = V[live].astype(float)
         np.minimum.at(cost, ent, vals)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ...problem import Problem
 from ...secrecy import plain_secret
-from .bounds import MAX_ENTRIES, completions, cost_to_go, state_caps
+from .bounds import MAX_ENTRIES, completions, state_caps
 from .combine import combine
 from .model import compile_problem
 from .programs import DENSE_PAIR_LIMIT, RobotDP
@@ -120,7 +120,7 @@ class Solver:
             if not np.isfinite(B):
                 break
             completion = completions(lower, model.truth, model.inf, self.strong)
-            self.cap_strong({j: state_caps(cost_to_go(model, completion[j]), B) for j in self.strong})
+            self.cap_strong(state_caps(model, completion, B))
             cost, entries, tabs = self.optimum(h)
             if cost <= B:
                 return cost, entries, tabs

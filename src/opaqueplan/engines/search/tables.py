@@ -161,23 +161,9 @@ class Tables:
         if key in self.tables:
             return self.tables[key]
         dp = self._program(j, cons)
-        m, M = self.model, dp.M
-        V = dp.V[: len(dp.index) * M]
-        live = np.flatnonzero(m.inf > V)
-        pairs = live // M
-        keep = dp._end_ok(pairs)
-        if self.final_ok[j] is not None:
-            keep &= self.final_ok[j][dp.index.real[pairs]]
-        live = live[keep]
-        ent = dp._entries(live) & self.own[j]
-        cost = np.full(dp.size, m.inf)
-        vals = V[live].astype(float)
-        np.minimum.at(cost, ent, vals)
-        state = np.full(dp.size, -1, dtype=np.int64)
-        hit = vals == cost[ent]
-        state[ent[hit]] = live[hit]
-        self.tables[key] = (cost, state)
-        return cost, state
+        # the costs of its last layer: under constraints they may have risen on the way
+        self.tables[key] = dp.end_table(dp.V, 0, self.final_ok[j], self.own[j])
+        return self.tables[key]
 
     def same_table(self, j: int, cons: frozenset, more: frozenset) -> bool:
         """Whether robot j's table under ``cons | more`` is its table under ``cons`` (then noted as such).
